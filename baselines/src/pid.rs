@@ -1,0 +1,70 @@
+//! The discrete PID of the paper's eq. 32,
+//! u(k) = Kp e(k) + Ki Σ_{j=0..k} e(j) + Kd (e(k) − e(k−1)).
+//!
+//! The paper prints continuous-time gains of Kp + Ki/s + Kd s: its closed-loop
+//! transfer functions (eq. 33) are exactly that PID around its plant (see
+//! `paper.md`). At sample time T, eq. 32 therefore uses Kp, Ki·T and Kd/T.
+
+use serde::{Deserialize, Serialize};
+
+/// Continuous-time PID gains of Kp + Ki/s + Kd s, in the units of the loop
+/// they close (output unit per error unit, per error unit·second, and per
+/// error unit/second).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct PidGains {
+    /// Proportional gain Kp.
+    pub kp: f64,
+    /// Integral gain Ki (per second).
+    pub ki: f64,
+    /// Derivative gain Kd (seconds).
+    pub kd: f64,
+}
+
+impl PidGains {
+    /// The paper's right-tensioner gains (section 3.2).
+    pub const PAPER_RIGHT: PidGains = PidGains {
+        kp: 9.945e-2,
+        ki: 1.247e-4,
+        kd: 1.967e-4,
+    };
+    /// The paper's left-tensioner gains (section 3.2).
+    pub const PAPER_LEFT: PidGains = PidGains {
+        kp: 8.327e-2,
+        ki: 6.901e-5,
+        kd: 8.712e-3,
+    };
+}
+
+/// Eq. 32 at a fixed sample time, with e(−1) = 0.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DiscretePid {
+    gains: PidGains,
+    /// Sample time T (s).
+    sample_time: f64,
+    /// Σ e(j) so far.
+    error_sum: f64,
+    /// e(k − 1).
+    previous_error: f64,
+}
+
+impl DiscretePid {
+    /// A PID with zero history. `sample_time` is T (s).
+    pub fn new(gains: PidGains, sample_time: f64) -> Self {
+        Self {
+            gains,
+            sample_time,
+            error_sum: 0.0,
+            previous_error: 0.0,
+        }
+    }
+
+    /// u(k) for the error e(k) (eq. 32).
+    pub fn update(&mut self, error: f64) -> f64 {
+        let PidGains { kp, ki, kd } = self.gains;
+        let t = self.sample_time;
+        self.error_sum += error;
+        let u = kp * error + ki * t * self.error_sum + kd / t * (error - self.previous_error);
+        self.previous_error = error;
+        u
+    }
+}

@@ -1,0 +1,33 @@
+//! tensiongym's physics: the active track tensioner of Wang, Rui, Yu and Li,
+//! "Dynamics modeling and control of active track tensioning system for
+//! tracked vehicle", J. Vibration and Control 26 (2020) 989–1000 ("the
+//! paper"), on the reference vehicle of `shared/reference/vehicle.md`.
+//!
+//! All quantities are SI: metres, seconds, kilograms, newtons, pascals,
+//! radians. Positions are in a track system's side plane, x forward and z up.
+//!
+//! - [`tensioner`]: the idler arm and cylinder kinematics (eqs 1–4, 18).
+//! - [`hydraulics`]: the servo valve and cylinder (eqs 5–8).
+//! - [`envelope`]: the wheel envelope perimeter and θref (eqs 10–17).
+//! - [`running_gear`]: the wheel layout and its envelope loop.
+//! - [`road`]: flat, obstacle-course and ISO 8608 road profiles.
+//! - [`integrate`]: fixed-step integrators.
+
+pub mod envelope;
+pub mod error;
+pub mod hydraulics;
+pub mod integrate;
+pub mod road;
+pub mod running_gear;
+pub mod tensioner;
+
+pub use error::ParamError;
+
+use serde::{Deserialize, Serialize};
+
+/// A track system: left or right of the hull.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Side {
+    Left,
+    Right,
+}

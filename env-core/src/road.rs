@@ -1,0 +1,409 @@
+//! Road profiles: a height table per side, queried by linear interpolation.
+//!
+//! Heights are metres above the flat design ground (z up), as functions of
+//! the longitudinal position x (m). A profile covers `[0, length]`; outside it
+//! the end heights continue flat, so a vehicle may start behind the profile
+//! or run past its end. A query is one multiply, one floor and two loads, cheap
+//! enough for every shoe at every physics step.
+
+use std::f64::consts::TAU;
+use std::fmt;
+use std::str::FromStr;
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::Side;
+use crate::error::{self, ParamError};
+
+/// One side's height table on a uniform grid.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Profile {
+    /// Grid spacing (m).
+    dx: f64,
+    /// Heights at x = i·dx (m).
+    heights: Vec<f64>,
+}
+
+impl Profile {
+    fn new(dx: f64, heights: Vec<f64>) -> Self {
+        debug_assert!(heights.len() >= 2 && dx > 0.0);
+        Self { dx, heights }
+    }
+
+    /// Grid spacing (m).
+    pub fn dx(&self) -> f64 {
+        self.dx
+    }
+
+    /// Heights at x = i·dx (m).
+    pub fn heights(&self) -> &[f64] {
+        &self.heights
+    }
+
+    /// Height (m) and slope dh/dx at `x` (m). Between grid points the height
+    /// is interpolated linearly and the slope is that of the segment; outside
+    /// the table the end height continues with zero slope.
+    #[inline]
+    pub fn sample(&self, x: f64) -> (f64, f64) {
+        let u = x / self.dx;
+        let last = self.heights.len() - 1;
+        if u.is_nan() || u <= 0.0 {
+            return (self.heights[0], 0.0);
+        }
+        let i = u as usize; // u > 0: truncation is floor
+        if i >= last {
+            return (self.heights[last], 0.0);
+        }
+        let (h0, h1) = (self.heights[i], self.heights[i + 1]);
+        let t = u - i as f64;
+        (h0 + t * (h1 - h0), (h1 - h0) / self.dx)
+    }
+
+    /// Height at `x` (m).
+    #[inline]
+    pub fn height(&self, x: f64) -> f64 {
+        self.sample(x).0
+    }
+}
+
+/// A road: one profile per track.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Road {
+    /// Under the left track.
+    pub left: Profile,
+    /// Under the right track.
+    pub right: Profile,
+}
+
+impl Road {
+    /// The profile under `side`.
+    pub fn side(&self, side: Side) -> &Profile {
+        match side {
+            Side::Left => &self.left,
+            Side::Right => &self.right,
+        }
+    }
+
+    /// The length the tables cover (m).
+    pub fn length(&self) -> f64 {
+        let p = &self.left;
+        p.dx * (p.heights.len() - 1) as f64
+    }
+}
+
+/// ISO 8608 road roughness classes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum RoadClass {
+    A,
+    B,
+    C,
+    D,
+    E,
+    F,
+    G,
+    H,
+}
+
+impl RoadClass {
+    /// All classes, smoothest first.
+    pub const ALL: [RoadClass; 8] = [
+        RoadClass::A,
+        RoadClass::B,
+        RoadClass::C,
+        RoadClass::D,
+        RoadClass::E,
+        RoadClass::F,
+        RoadClass::G,
+        RoadClass::H,
+    ];
+
+    /// Gd(n0), the class's mean displacement PSD at n0 = 0.1 cycle/m (m³):
+    /// 4^(k+1) · 1e-6 for k = 1 (A) … 8 (H). Class D: 1024e-6.
+    pub fn psd_at_n0(self) -> f64 {
+        let k = self as i32 + 1;
+        4f64.powi(k + 1) * 1e-6
+    }
+}
+
+impl fmt::Display for RoadClass {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{self:?}")
+    }
+}
+
+impl FromStr for RoadClass {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        RoadClass::ALL
+            .into_iter()
+            .find(|c| c.to_string().eq_ignore_ascii_case(s.trim()))
+            .ok_or_else(|| format!("unknown ISO 8608 road class {s:?}: expected one of A–H"))
+    }
+}
+
+/// ISO 8608 reference spatial frequency n0 (cycle/m).
+pub const ISO_N0: f64 = 0.1;
+
+/// A random road of an ISO 8608 class, by harmonic superposition:
+/// h(x) = Σ A_i cos(2π n_i x + φ_i), A_i = sqrt(2 Gd(n_i) Δn), with n_i the
+/// midpoints of `bands` equal bands over `[n_min, n_max]`, φ_i uniform on
+/// [0, 2π), and Gd(n) = Gd(n0) (n / n0)^−2.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Iso8608 {
+    /// Roughness class.
+    pub class: RoadClass,
+    /// Profile length (m).
+    pub length: f64,
+    /// Table spacing (m).
+    pub dx: f64,
+    /// Lowest spatial frequency (cycle/m).
+    pub n_min: f64,
+    /// Highest spatial frequency (cycle/m); must stay below the table's
+    /// Nyquist frequency 1 / (2 dx).
+    pub n_max: f64,
+    /// Number of harmonics; `None` picks max(1000, ⌈length · (n_max − n_min)⌉),
+    /// so that the harmonics are at most 1/length apart and the profile does
+    /// not repeat within its length.
+    pub bands: Option<usize>,
+    /// Correlation of the right track's profile with the left's, in [0, 1]:
+    /// h_right = ρ h_left + sqrt(1 − ρ²) h_independent. 0 (default) makes them
+    /// independent, 1 identical; either way each side has the class's PSD.
+    pub correlation: f64,
+}
+
+impl Default for Iso8608 {
+    fn default() -> Self {
+        Self {
+            class: RoadClass::D,
+            length: 200.0,
+            dx: 0.02,
+            n_min: 0.011,
+            n_max: 2.83,
+            bands: None,
+            correlation: 0.0,
+        }
+    }
+}
+
+impl Iso8608 {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        error::positive("iso8608.length", self.length)?;
+        error::positive("iso8608.dx", self.dx)?;
+        error::positive("iso8608.n_min", self.n_min)?;
+        error::positive("iso8608.n_max", self.n_max)?;
+        if self.dx > self.length {
+            return Err(error::out_of_range(
+                "iso8608.dx",
+                self.dx,
+                format!("must not exceed the length {} m", self.length),
+            ));
+        }
+        if self.n_max <= self.n_min {
+            return Err(error::out_of_range(
+                "iso8608.n_max",
+                self.n_max,
+                format!("must exceed n_min = {}", self.n_min),
+            ));
+        }
+        if self.n_max >= 0.5 / self.dx {
+            return Err(error::out_of_range(
+                "iso8608.n_max",
+                self.n_max,
+                format!(
+                    "must stay below the Nyquist frequency 1/(2 dx) = {} cycle/m",
+                    0.5 / self.dx
+                ),
+            ));
+        }
+        if self.bands == Some(0) {
+            return Err(error::out_of_range("iso8608.bands", 0.0, "need at least one band"));
+        }
+        error::finite("iso8608.correlation", self.correlation)?;
+        if !(0.0..=1.0).contains(&self.correlation) {
+            return Err(error::out_of_range(
+                "iso8608.correlation",
+                self.correlation,
+                "must lie in [0, 1]",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The number of harmonics used.
+    pub fn harmonics(&self) -> usize {
+        self.bands
+            .unwrap_or_else(|| ((self.length * (self.n_max - self.n_min)).ceil() as usize).max(1000))
+    }
+
+    /// Gd(n), the class's displacement PSD (m³ = m² per cycle/m).
+    pub fn psd(&self, n: f64) -> f64 {
+        self.class.psd_at_n0() * (n / ISO_N0).powi(-2)
+    }
+
+    /// σ² = ∫ Gd(n) dn over `[n_min, n_max]` (m²), the variance the profile
+    /// aims at.
+    pub fn band_variance(&self) -> f64 {
+        self.class.psd_at_n0() * ISO_N0 * ISO_N0 * (1.0 / self.n_min - 1.0 / self.n_max)
+    }
+
+    /// Builds the road; the same seed gives the same road.
+    pub fn build(&self, seed: u64) -> Result<Road, ParamError> {
+        self.validate()?;
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let bands = self.harmonics();
+        let dn = (self.n_max - self.n_min) / bands as f64;
+        let points = (self.length / self.dx).floor() as usize + 1;
+        let mut sides = [vec![0.0; points], vec![0.0; points]];
+        for side in sides.iter_mut() {
+            for i in 0..bands {
+                let n = self.n_min + (i as f64 + 0.5) * dn;
+                let amplitude = (2.0 * self.psd(n) * dn).sqrt();
+                let phase = TAU * rng.random::<f64>();
+                add_harmonic(side, self.dx, amplitude, TAU * n, phase);
+            }
+        }
+        let [left, independent] = sides;
+        let rho = self.correlation;
+        let right = if rho == 0.0 {
+            independent
+        } else {
+            let c = (1.0 - rho * rho).sqrt();
+            left.iter()
+                .zip(&independent)
+                .map(|(l, r)| rho * l + c * r)
+                .collect()
+        };
+        Ok(Road {
+            left: Profile::new(self.dx, left),
+            right: Profile::new(self.dx, right),
+        })
+    }
+}
+
+/// Adds `amplitude · cos(omega x + phase)` at x = j·dx to `heights`, rotating
+/// a phasor by omega·dx per point instead of calling cos each time, and
+/// re-anchoring it exactly every 1024 points so rounding cannot build up.
+fn add_harmonic(heights: &mut [f64], dx: f64, amplitude: f64, omega: f64, phase: f64) {
+    let (step_sin, step_cos) = (omega * dx).sin_cos();
+    for (block, chunk) in heights.chunks_mut(1024).enumerate() {
+        let x0 = (block * 1024) as f64 * dx;
+        let (mut s, mut c) = (omega * x0 + phase).sin_cos();
+        for h in chunk {
+            *h += amplitude * c;
+            (c, s) = (c * step_cos - s * step_sin, s * step_cos + c * step_sin);
+        }
+    }
+}
+
+/// The paper's obstacle course (section 4.1), the same under both tracks: a
+/// flat run-up on which the vehicle accelerates to 30 km/h, then `count`
+/// symmetric triangular bumps, then a flat run-out. The paper does not give
+/// the bumps' size; the defaults (0.15 m high, 1.0 m long, starting 5 m
+/// apart) are chosen here: high enough to swing a road arm by about a third
+/// of its 0.25 m travel, short enough that one road wheel at a time is on a
+/// bump (the wheels are 0.86 m apart).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ObstacleCourse {
+    /// Flat road before the first bump (m). Paper: 50.
+    pub run_up: f64,
+    /// Number of bumps. Paper: 4.
+    pub count: usize,
+    /// Bump height (m).
+    pub height: f64,
+    /// Bump length along the road, base of the triangle (m).
+    pub base: f64,
+    /// Distance from the start of one bump to the start of the next (m).
+    pub spacing: f64,
+    /// Flat road after the last bump (m).
+    pub run_out: f64,
+    /// Table spacing (m); the bumps' corners fall on grid points when base/2
+    /// and spacing are multiples of it.
+    pub dx: f64,
+}
+
+impl Default for ObstacleCourse {
+    fn default() -> Self {
+        Self {
+            run_up: 50.0,
+            count: 4,
+            height: 0.15,
+            base: 1.0,
+            spacing: 5.0,
+            run_out: 30.0,
+            dx: 0.01,
+        }
+    }
+}
+
+impl ObstacleCourse {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        error::non_negative("obstacles.run_up", self.run_up)?;
+        error::non_negative("obstacles.height", self.height)?;
+        error::positive("obstacles.base", self.base)?;
+        error::positive("obstacles.spacing", self.spacing)?;
+        error::non_negative("obstacles.run_out", self.run_out)?;
+        error::positive("obstacles.dx", self.dx)?;
+        if self.spacing < self.base {
+            return Err(error::out_of_range(
+                "obstacles.spacing",
+                self.spacing,
+                format!("must be at least the bump base {} m, or bumps overlap", self.base),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Where bump `k` (0-based) starts (m).
+    pub fn bump_start(&self, k: usize) -> f64 {
+        self.run_up + k as f64 * self.spacing
+    }
+
+    /// The course's length (m).
+    pub fn length(&self) -> f64 {
+        match self.count {
+            0 => self.run_up + self.run_out,
+            n => self.bump_start(n - 1) + self.base + self.run_out,
+        }
+    }
+
+    /// Height of the course at `x` (m), exactly.
+    pub fn height_at(&self, x: f64) -> f64 {
+        (0..self.count)
+            .map(|k| {
+                let u = (x - self.bump_start(k)) / self.base;
+                if (0.0..=1.0).contains(&u) {
+                    self.height * (1.0 - (2.0 * u - 1.0).abs())
+                } else {
+                    0.0
+                }
+            })
+            .fold(0.0, f64::max)
+    }
+
+    /// Builds the road.
+    pub fn build(&self) -> Result<Road, ParamError> {
+        self.validate()?;
+        let points = (self.length() / self.dx).ceil() as usize + 1;
+        let heights: Vec<f64> = (0..points).map(|i| self.height_at(i as f64 * self.dx)).collect();
+        Ok(Road {
+            left: Profile::new(self.dx, heights.clone()),
+            right: Profile::new(self.dx, heights),
+        })
+    }
+}
+
+/// A flat road of `length` (m).
+pub fn flat(length: f64) -> Result<Road, ParamError> {
+    error::positive("flat.length", length)?;
+    let profile = Profile::new(length, vec![0.0, 0.0]);
+    Ok(Road {
+        left: profile.clone(),
+        right: profile,
+    })
+}
