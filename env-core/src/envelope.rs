@@ -125,7 +125,7 @@ impl Envelope {
 #[derive(Debug, Clone, PartialEq, Error)]
 #[non_exhaustive]
 pub enum EnvelopeError {
-    #[error("an envelope needs at least 3 circles, got {0}")]
+    #[error("an envelope needs at least 2 circles, got {0}")]
     TooFewCircles(usize),
     #[error("circle {index}: {field} = {value} must be finite")]
     NotFinite {
@@ -212,7 +212,7 @@ fn wrap_angle(n_in: &Vector2<f64>, n_out: &Vector2<f64>) -> f64 {
 /// L and its decomposition for `circles` in counter-clockwise loop order.
 pub fn envelope(circles: &[Circle]) -> Result<Envelope, EnvelopeError> {
     let n = circles.len();
-    if n < 3 {
+    if n < 2 {
         return Err(EnvelopeError::TooFewCircles(n));
     }
     for (index, c) in circles.iter().enumerate() {
@@ -232,10 +232,12 @@ pub fn envelope(circles: &[Circle]) -> Result<Envelope, EnvelopeError> {
             });
         }
     }
+    // Two circles have one belt whichever way round; more must run
+    // counter-clockwise.
     let twice_area: f64 = (0..n)
         .map(|i| circles[i].centre.perp(&circles[(i + 1) % n].centre))
         .sum();
-    if twice_area <= 0.0 {
+    if n > 2 && twice_area <= 0.0 {
         return Err(EnvelopeError::Clockwise);
     }
 
@@ -245,7 +247,7 @@ pub fn envelope(circles: &[Circle]) -> Result<Envelope, EnvelopeError> {
     let mut lifted: Vec<Option<f64>> = vec![None; n];
     for (i, c) in circles.iter().enumerate() {
         let mut item = node(i, c);
-        if c.role == Role::RoadWheel {
+        if c.role == Role::RoadWheel && n > 2 {
             let prev = node((i + n - 1) % n, &circles[(i + n - 1) % n]);
             let next = node((i + 1) % n, &circles[(i + 1) % n]);
             if protrusion(&prev, &next, &item)? < 0.0 {
@@ -265,7 +267,7 @@ pub fn envelope(circles: &[Circle]) -> Result<Envelope, EnvelopeError> {
         let m = nodes.len();
         let drop = (0..m).find_map(|k| {
             let item = &nodes[k];
-            if circles[item.index].role != Role::Guide || m <= 3 {
+            if circles[item.index].role != Role::Guide || m <= 2 {
                 return None;
             }
             match protrusion(&nodes[(k + m - 1) % m], &nodes[(k + 1) % m], item) {
