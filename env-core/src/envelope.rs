@@ -135,16 +135,22 @@ pub enum EnvelopeError {
     },
     #[error("circle {index}: radius = {value} m must be finite and positive")]
     BadRadius { index: usize, value: f64 },
-    #[error("the circles must be listed counter-clockwise (x forward, z up); their centres run clockwise")]
+    #[error(
+        "the circles must be listed counter-clockwise (x forward, z up); their centres run clockwise"
+    )]
     Clockwise,
-    #[error("circles {a} and {b} overlap so far (centre distance {distance} m, radii differ by {radius_difference} m) that they have no common tangent")]
+    #[error(
+        "circles {a} and {b} overlap so far (centre distance {distance} m, radii differ by {radius_difference} m) that they have no common tangent"
+    )]
     Nested {
         a: usize,
         b: usize,
         distance: f64,
         radius_difference: f64,
     },
-    #[error("θref: L(θ) = {target} m has no solution in the arm travel [{theta_min}, {theta_max}] rad, where L runs from {l_at_min} m to {l_at_max} m")]
+    #[error(
+        "θref: L(θ) = {target} m has no solution in the arm travel [{theta_min}, {theta_max}] rad, where L runs from {l_at_min} m to {l_at_max} m"
+    )]
     NoThetaRef {
         target: f64,
         theta_min: f64,
@@ -206,7 +212,11 @@ fn node(index: usize, c: &Circle) -> Node {
 /// a full turn.
 fn wrap_angle(n_in: &Vector2<f64>, n_out: &Vector2<f64>) -> f64 {
     let turn = n_in.perp(n_out).atan2(n_in.dot(n_out));
-    if turn < -1e-9 { turn + TAU } else { turn.max(0.0) }
+    if turn < -1e-9 {
+        turn + TAU
+    } else {
+        turn.max(0.0)
+    }
 }
 
 /// L and its decomposition for `circles` in counter-clockwise loop order.

@@ -11,6 +11,13 @@ pub struct Rk4 {
     stage: Vec<f64>,
 }
 
+/// `out = y + h k`, element-wise.
+fn offset(out: &mut [f64], y: &[f64], h: f64, k: &[f64]) {
+    for ((o, y), k) in out.iter_mut().zip(y).zip(k) {
+        *o = y + h * k;
+    }
+}
+
 impl Rk4 {
     /// Advances `y` from `t` by `h` (s) for y' = f(t, y), where
     /// `f(t, y, dy)` writes the derivative into `dy`. RK4 (the paper's
@@ -20,24 +27,24 @@ impl Rk4 {
         F: FnMut(f64, &[f64], &mut [f64]),
     {
         let n = y.len();
-        for buf in [&mut self.k1, &mut self.k2, &mut self.k3, &mut self.k4, &mut self.stage] {
+        for buf in [
+            &mut self.k1,
+            &mut self.k2,
+            &mut self.k3,
+            &mut self.k4,
+            &mut self.stage,
+        ] {
             buf.resize(n, 0.0);
         }
         f(t, y, &mut self.k1);
-        for i in 0..n {
-            self.stage[i] = y[i] + 0.5 * h * self.k1[i];
-        }
+        offset(&mut self.stage, y, 0.5 * h, &self.k1);
         f(t + 0.5 * h, &self.stage, &mut self.k2);
-        for i in 0..n {
-            self.stage[i] = y[i] + 0.5 * h * self.k2[i];
-        }
+        offset(&mut self.stage, y, 0.5 * h, &self.k2);
         f(t + 0.5 * h, &self.stage, &mut self.k3);
-        for i in 0..n {
-            self.stage[i] = y[i] + h * self.k3[i];
-        }
+        offset(&mut self.stage, y, h, &self.k3);
         f(t + h, &self.stage, &mut self.k4);
-        for i in 0..n {
-            y[i] += h / 6.0 * (self.k1[i] + 2.0 * self.k2[i] + 2.0 * self.k3[i] + self.k4[i]);
+        for (i, y) in y.iter_mut().enumerate() {
+            *y += h / 6.0 * (self.k1[i] + 2.0 * self.k2[i] + 2.0 * self.k3[i] + self.k4[i]);
         }
     }
 }

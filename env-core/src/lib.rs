@@ -11,17 +11,20 @@
 //! - [`envelope`]: the wheel envelope perimeter and θref (eqs 10–17).
 //! - [`running_gear`]: the wheel layout and its envelope loop.
 //! - [`road`]: flat, obstacle-course and ISO 8608 road profiles.
+//! - [`params`]: all of the vehicle's parameters, from TOML or JSON.
 //! - [`integrate`]: fixed-step integrators.
 
 pub mod envelope;
 pub mod error;
 pub mod hydraulics;
 pub mod integrate;
+pub mod params;
 pub mod road;
 pub mod running_gear;
 pub mod tensioner;
 
 pub use error::ParamError;
+pub use params::VehicleParams;
 
 use serde::{Deserialize, Serialize};
 

@@ -220,7 +220,11 @@ impl Iso8608 {
             ));
         }
         if self.bands == Some(0) {
-            return Err(error::out_of_range("iso8608.bands", 0.0, "need at least one band"));
+            return Err(error::out_of_range(
+                "iso8608.bands",
+                0.0,
+                "need at least one band",
+            ));
         }
         error::finite("iso8608.correlation", self.correlation)?;
         if !(0.0..=1.0).contains(&self.correlation) {
@@ -235,8 +239,9 @@ impl Iso8608 {
 
     /// The number of harmonics used.
     pub fn harmonics(&self) -> usize {
-        self.bands
-            .unwrap_or_else(|| ((self.length * (self.n_max - self.n_min)).ceil() as usize).max(1000))
+        self.bands.unwrap_or_else(|| {
+            ((self.length * (self.n_max - self.n_min)).ceil() as usize).max(1000)
+        })
     }
 
     /// Gd(n), the class's displacement PSD (m³ = m² per cycle/m).
@@ -257,15 +262,20 @@ impl Iso8608 {
         let bands = self.harmonics();
         let dn = (self.n_max - self.n_min) / bands as f64;
         let points = (self.length / self.dx).floor() as usize + 1;
-        let mut sides = [vec![0.0; points], vec![0.0; points]];
-        for side in sides.iter_mut() {
-            for i in 0..bands {
-                let n = self.n_min + (i as f64 + 0.5) * dn;
-                let amplitude = (2.0 * self.psd(n) * dn).sqrt();
-                let phase = TAU * rng.random::<f64>();
-                add_harmonic(side, self.dx, amplitude, TAU * n, phase);
-            }
-        }
+        let mut draw_side = || {
+            let harmonics: Vec<Harmonic> = (0..bands)
+                .map(|i| {
+                    let n = self.n_min + (i as f64 + 0.5) * dn;
+                    Harmonic {
+                        amplitude: (2.0 * self.psd(n) * dn).sqrt(),
+                        omega: TAU * n,
+                        phase: TAU * rng.random::<f64>(),
+                    }
+                })
+                .collect();
+            superpose(&harmonics, self.dx, points)
+        };
+        let sides = [draw_side(), draw_side()];
         let [left, independent] = sides;
         let rho = self.correlation;
         let right = if rho == 0.0 {
@@ -284,19 +294,55 @@ impl Iso8608 {
     }
 }
 
-/// Adds `amplitude · cos(omega x + phase)` at x = j·dx to `heights`, rotating
-/// a phasor by omega·dx per point instead of calling cos each time, and
-/// re-anchoring it exactly every 1024 points so rounding cannot build up.
-fn add_harmonic(heights: &mut [f64], dx: f64, amplitude: f64, omega: f64, phase: f64) {
-    let (step_sin, step_cos) = (omega * dx).sin_cos();
-    for (block, chunk) in heights.chunks_mut(1024).enumerate() {
-        let x0 = (block * 1024) as f64 * dx;
-        let (mut s, mut c) = (omega * x0 + phase).sin_cos();
-        for h in chunk {
-            *h += amplitude * c;
-            (c, s) = (c * step_cos - s * step_sin, s * step_cos + c * step_sin);
+/// One term A cos(ω x + φ) of a harmonic superposition.
+struct Harmonic {
+    /// A (m).
+    amplitude: f64,
+    /// ω = 2π n (rad/m).
+    omega: f64,
+    /// φ (rad).
+    phase: f64,
+}
+
+/// Σ A cos(ω x + φ) at x = j·dx for j < `points`.
+///
+/// Each term is a phasor rotated by ω·dx per point rather than a cos call,
+/// re-anchored exactly every `BLOCK` points so rounding cannot build up. The
+/// terms are summed in `LANES` interleaved partial sums, in a fixed order, so
+/// the loop vectorises and the result is still reproducible bit for bit.
+fn superpose(harmonics: &[Harmonic], dx: f64, points: usize) -> Vec<f64> {
+    const BLOCK: usize = 1024;
+    const LANES: usize = 8;
+    let padded = harmonics.len().div_ceil(LANES) * LANES;
+    let mut step_cos = vec![1.0; padded];
+    let mut step_sin = vec![0.0; padded];
+    for (i, h) in harmonics.iter().enumerate() {
+        (step_sin[i], step_cos[i]) = (h.omega * dx).sin_cos();
+    }
+    let (mut re, mut im) = (vec![0.0; padded], vec![0.0; padded]);
+    let mut heights = vec![0.0; points];
+    for (block, chunk) in heights.chunks_mut(BLOCK).enumerate() {
+        let x0 = (block * BLOCK) as f64 * dx;
+        for (i, h) in harmonics.iter().enumerate() {
+            let (s, c) = (h.omega * x0 + h.phase).sin_cos();
+            (re[i], im[i]) = (h.amplitude * c, h.amplitude * s);
+        }
+        for out in chunk {
+            let mut acc = [0.0; LANES];
+            for lane in re.chunks_exact(LANES) {
+                for (a, r) in acc.iter_mut().zip(lane) {
+                    *a += r;
+                }
+            }
+            *out = acc.iter().sum();
+            for i in 0..padded {
+                let (r, m) = (re[i], im[i]);
+                re[i] = r * step_cos[i] - m * step_sin[i];
+                im[i] = m * step_cos[i] + r * step_sin[i];
+            }
         }
     }
+    heights
 }
 
 /// The paper's obstacle course (section 4.1), the same under both tracks: a
@@ -353,7 +399,10 @@ impl ObstacleCourse {
             return Err(error::out_of_range(
                 "obstacles.spacing",
                 self.spacing,
-                format!("must be at least the bump base {} m, or bumps overlap", self.base),
+                format!(
+                    "must be at least the bump base {} m, or bumps overlap",
+                    self.base
+                ),
             ));
         }
         Ok(())
@@ -390,7 +439,9 @@ impl ObstacleCourse {
     pub fn build(&self) -> Result<Road, ParamError> {
         self.validate()?;
         let points = (self.length() / self.dx).ceil() as usize + 1;
-        let heights: Vec<f64> = (0..points).map(|i| self.height_at(i as f64 * self.dx)).collect();
+        let heights: Vec<f64> = (0..points)
+            .map(|i| self.height_at(i as f64 * self.dx))
+            .collect();
         Ok(Road {
             left: Profile::new(self.dx, heights.clone()),
             right: Profile::new(self.dx, heights),

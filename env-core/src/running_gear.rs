@@ -114,7 +114,8 @@ impl RunningGearParams {
             role: Role::Guide,
         };
         let mut circles = [guide(idler_centre, self.idler_radius); loop_index::LEN];
-        circles[loop_index::SPROCKET] = Circle::new(self.sprocket_centre, self.sprocket_radius, Role::Guide);
+        circles[loop_index::SPROCKET] =
+            Circle::new(self.sprocket_centre, self.sprocket_radius, Role::Guide);
         for k in 1..=ROAD_WHEELS {
             circles[loop_index::road_wheel(k)] = Circle {
                 centre: road_wheel_centres[k - 1],

@@ -18,7 +18,11 @@ fn guide(x: f64, z: f64, r: f64) -> Circle {
 fn two_circles_match_the_open_belt_formula() {
     // Open belt over two pulleys: 2 sqrt(D² − (R1 − R2)²) + R1 (π + 2φ) +
     // R2 (π − 2φ), φ = asin((R1 − R2) / D).
-    for &(r1, r2, x2, z2) in &[(0.3f64, 0.3f64, 2.0f64, 0.0f64), (0.5, 0.1, 1.5, 0.7), (0.12, 0.4, -1.0, 2.5)] {
+    for &(r1, r2, x2, z2) in &[
+        (0.3f64, 0.3f64, 2.0f64, 0.0f64),
+        (0.5, 0.1, 1.5, 0.7),
+        (0.12, 0.4, -1.0, 2.5),
+    ] {
         let d: f64 = (x2 * x2 + z2 * z2).sqrt();
         let phi = ((r1 - r2) / d).asin();
         let expected = 2.0 * (d * d - (r1 - r2) * (r1 - r2)).sqrt()
@@ -39,16 +43,24 @@ fn hull_perimeter(mut pts: Vec<[f64; 2]>) -> (f64, Vec<usize>) {
     // Returns the perimeter and, for hull vertices in counter-clockwise
     // order, the tag stored in the point's index order (used to recover
     // which circle each vertex came from).
-    let mut tagged: Vec<([f64; 2], usize)> = pts.drain(..).enumerate().map(|(i, p)| (p, i)).collect();
+    let mut tagged: Vec<([f64; 2], usize)> =
+        pts.drain(..).enumerate().map(|(i, p)| (p, i)).collect();
     tagged.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap());
-    let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]);
+    let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| {
+        (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+    };
     let mut hull: Vec<([f64; 2], usize)> = Vec::new();
     for pass in 0..2 {
         let start = hull.len();
-        let iter: Box<dyn Iterator<Item = &([f64; 2], usize)>> =
-            if pass == 0 { Box::new(tagged.iter()) } else { Box::new(tagged.iter().rev()) };
+        let iter: Box<dyn Iterator<Item = &([f64; 2], usize)>> = if pass == 0 {
+            Box::new(tagged.iter())
+        } else {
+            Box::new(tagged.iter().rev())
+        };
         for &p in iter {
-            while hull.len() >= start + 2 && cross(hull[hull.len() - 2].0, hull[hull.len() - 1].0, p.0) <= 0.0 {
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2].0, hull[hull.len() - 1].0, p.0) <= 0.0
+            {
                 hull.pop();
             }
             hull.push(p);
@@ -79,15 +91,25 @@ fn without_lifted_wheels_the_envelope_is_the_convex_hull() {
             .iter()
             .map(|&a| {
                 let r = 0.05 + 0.4 * rng.random::<f64>();
-                let (ax, az) = (3.0 + 0.3 * rng.random::<f64>(), 1.0 + 0.3 * rng.random::<f64>());
-                let role = if rng.random::<bool>() { Role::RoadWheel } else { Role::Guide };
+                let (ax, az) = (
+                    3.0 + 0.3 * rng.random::<f64>(),
+                    1.0 + 0.3 * rng.random::<f64>(),
+                );
+                let role = if rng.random::<bool>() {
+                    Role::RoadWheel
+                } else {
+                    Role::Guide
+                };
                 Circle::new([ax * a.cos(), az * a.sin()], r, role)
             })
             .collect();
         // Keep configurations where every circle shows on the hull, in loop
         // order, and no two overlap: there no wheel is lifted.
         let overlap = (0..k).any(|i| {
-            (i + 1..k).any(|j| (circles[i].centre - circles[j].centre).norm() <= circles[i].radius + circles[j].radius)
+            (i + 1..k).any(|j| {
+                (circles[i].centre - circles[j].centre).norm()
+                    <= circles[i].radius + circles[j].radius
+            })
         });
         if overlap {
             continue;
@@ -97,7 +119,10 @@ fn without_lifted_wheels_the_envelope_is_the_convex_hull() {
             .flat_map(|c| {
                 (0..SAMPLES).map(move |s| {
                     let t = 2.0 * PI * s as f64 / SAMPLES as f64;
-                    [c.centre.x + c.radius * t.cos(), c.centre.y + c.radius * t.sin()]
+                    [
+                        c.centre.x + c.radius * t.cos(),
+                        c.centre.y + c.radius * t.sin(),
+                    ]
                 })
             })
             .collect();
@@ -108,8 +133,8 @@ fn without_lifted_wheels_the_envelope_is_the_convex_hull() {
             order.pop();
         }
         let start = order.iter().position(|&c| c == 0);
-        let in_loop_order = order.len() == k
-            && start.is_some_and(|s| (0..k).all(|i| order[(s + i) % k] == i));
+        let in_loop_order =
+            order.len() == k && start.is_some_and(|s| (0..k).all(|i| order[(s + i) % k] == i));
         if !in_loop_order {
             continue;
         }
@@ -119,7 +144,11 @@ fn without_lifted_wheels_the_envelope_is_the_convex_hull() {
             "k = {k}: envelope {} vs hull {expected}",
             env.length
         );
-        assert!(env.contacts.iter().all(|c| matches!(c, Contact::Wrapped { .. })));
+        assert!(
+            env.contacts
+                .iter()
+                .all(|c| matches!(c, Contact::Wrapped { .. }))
+        );
         checked += 1;
     }
 }
@@ -154,11 +183,17 @@ fn a_lifted_road_wheel_is_touched_at_one_point() {
     let (d, r, h, big_h) = (1.0f64, 0.3f64, 0.1f64, 1.5f64);
     let dist = (d * d + (r - h) * (r - h)).sqrt();
     let u = (h - r).atan2(d) + (r / dist).asin();
-    let expected = 2.0 * (dist * dist - r * r).sqrt() + 2.0 * (d * d + big_h * big_h).sqrt() + r * (2.0 * PI + 2.0 * u);
+    let expected = 2.0 * (dist * dist - r * r).sqrt()
+        + 2.0 * (d * d + big_h * big_h).sqrt()
+        + r * (2.0 * PI + 2.0 * u);
     assert!((expected - 7.500583).abs() < 1e-6);
 
     let env = envelope::envelope(&lifted_case(h)).unwrap();
-    assert!((env.length - expected).abs() < 1e-12, "{} vs {expected}", env.length);
+    assert!(
+        (env.length - expected).abs() < 1e-12,
+        "{} vs {expected}",
+        env.length
+    );
     match env.contacts[1] {
         Contact::Point { point, angle } => {
             assert!((point - Vector2::new(0.0, h - r)).norm() < 1e-15);
@@ -185,9 +220,21 @@ fn the_envelope_is_continuous_between_subsided_and_lifted() {
 fn a_guide_inside_the_band_is_not_touched() {
     // A roller pushed inside the band between its neighbours drops out, and
     // L is the envelope without it.
-    let with = vec![guide(-1.0, 0.0, 0.3), guide(1.0, 0.0, 0.3), guide(0.0, 1.0, 0.2), guide(0.0, 1.5, 0.3)];
-    let without = vec![guide(-1.0, 0.0, 0.3), guide(1.0, 0.0, 0.3), guide(0.0, 1.5, 0.3)];
-    let (a, b) = (envelope::envelope(&with).unwrap(), envelope::envelope(&without).unwrap());
+    let with = vec![
+        guide(-1.0, 0.0, 0.3),
+        guide(1.0, 0.0, 0.3),
+        guide(0.0, 1.0, 0.2),
+        guide(0.0, 1.5, 0.3),
+    ];
+    let without = vec![
+        guide(-1.0, 0.0, 0.3),
+        guide(1.0, 0.0, 0.3),
+        guide(0.0, 1.5, 0.3),
+    ];
+    let (a, b) = (
+        envelope::envelope(&with).unwrap(),
+        envelope::envelope(&without).unwrap(),
+    );
     assert_eq!(a.contacts[2], Contact::Clear);
     assert!((a.length - b.length).abs() < 1e-12);
 }
@@ -210,7 +257,11 @@ fn reference_geometry_reproduces_vehicle_md() {
     assert!((slope / -0.365 - 1.0).abs() < 0.05, "dL/dθ = {slope}");
     // Every wheel and roller is wrapped in the design position.
     let env = gear.envelope(&tensioner, &wheels, theta0).unwrap();
-    assert!(env.contacts.iter().all(|c| matches!(c, Contact::Wrapped { .. })));
+    assert!(
+        env.contacts
+            .iter()
+            .all(|c| matches!(c, Contact::Wrapped { .. }))
+    );
     assert_eq!(env.contacts.len(), loop_index::LEN);
 }
 
@@ -226,7 +277,10 @@ fn theta_ref_round_trips() {
         let theta = lo + 0.05 + (hi - lo - 0.1) * k as f64 / 10.0;
         let target = gear.envelope(&tensioner, &wheels, theta).unwrap().length;
         let solved = gear.theta_ref(&tensioner, &wheels, target).unwrap();
-        assert!((solved - theta).abs() < 1e-8, "θ = {theta}, θref = {solved}");
+        assert!(
+            (solved - theta).abs() < 1e-8,
+            "θ = {theta}, θref = {solved}"
+        );
     }
 }
 
@@ -235,13 +289,21 @@ fn theta_ref_outside_the_travel_is_an_error() {
     let (gear, tensioner) = reference();
     let wheels = gear.design_road_wheels();
     match gear.theta_ref(&tensioner, &wheels, 16.0) {
-        Err(EnvelopeError::NoThetaRef { target, l_at_min, l_at_max, .. }) => {
+        Err(EnvelopeError::NoThetaRef {
+            target,
+            l_at_min,
+            l_at_max,
+            ..
+        }) => {
             assert_eq!(target, 16.0);
             assert!(l_at_min > l_at_max && l_at_min < 16.0);
         }
         other => panic!("expected NoThetaRef, got {other:?}"),
     }
-    let msg = gear.theta_ref(&tensioner, &wheels, 15.0).unwrap_err().to_string();
+    let msg = gear
+        .theta_ref(&tensioner, &wheels, 15.0)
+        .unwrap_err()
+        .to_string();
     assert!(msg.contains("15 m has no solution"), "{msg}");
 }
 
@@ -249,22 +311,48 @@ fn theta_ref_outside_the_travel_is_an_error() {
 fn bad_circles_are_rejected_with_their_index() {
     let mut c = lifted_case(0.0);
     c[2].radius = -0.1;
-    assert_eq!(envelope::envelope(&c), Err(EnvelopeError::BadRadius { index: 2, value: -0.1 }));
+    assert_eq!(
+        envelope::envelope(&c),
+        Err(EnvelopeError::BadRadius {
+            index: 2,
+            value: -0.1
+        })
+    );
     let mut c = lifted_case(0.0);
     c[1].centre.x = f64::NAN;
-    assert!(matches!(envelope::envelope(&c), Err(EnvelopeError::NotFinite { index: 1, field: "x", .. })));
+    assert!(matches!(
+        envelope::envelope(&c),
+        Err(EnvelopeError::NotFinite {
+            index: 1,
+            field: "x",
+            ..
+        })
+    ));
     let mut c = lifted_case(0.0);
     c.reverse();
     assert_eq!(envelope::envelope(&c), Err(EnvelopeError::Clockwise));
     // A guide inside another is simply not touched; a road wheel the track
     // must follow cannot sit inside its neighbour.
-    let inner_guide = vec![guide(0.0, 0.0, 1.0), guide(0.1, 0.0, 0.2), guide(3.0, 3.0, 0.2)];
-    assert_eq!(envelope::envelope(&inner_guide).unwrap().contacts[1], Contact::Clear);
+    let inner_guide = vec![
+        guide(0.0, 0.0, 1.0),
+        guide(0.1, 0.0, 0.2),
+        guide(3.0, 3.0, 0.2),
+    ];
+    assert_eq!(
+        envelope::envelope(&inner_guide).unwrap().contacts[1],
+        Contact::Clear
+    );
     let nested = vec![
         guide(0.0, 0.0, 1.0),
         Circle::new([0.1, 0.0], 0.2, Role::RoadWheel),
         guide(3.0, 3.0, 0.2),
     ];
-    assert!(matches!(envelope::envelope(&nested), Err(EnvelopeError::Nested { .. })));
-    assert_eq!(envelope::envelope(&c[..1]), Err(EnvelopeError::TooFewCircles(1)));
+    assert!(matches!(
+        envelope::envelope(&nested),
+        Err(EnvelopeError::Nested { .. })
+    ));
+    assert_eq!(
+        envelope::envelope(&c[..1]),
+        Err(EnvelopeError::TooFewCircles(1))
+    );
 }

@@ -5,14 +5,24 @@ use env_core::hydraulics::{HydraulicParams, HydraulicState, Valve};
 use env_core::integrate::Rk4;
 
 /// Integrates the unit with the cylinder at `cylinder_velocity` for `t_end` s.
-fn run(p: &HydraulicParams, valve: Valve, cylinder_velocity: f64, t_end: f64, h: f64, mut each: impl FnMut(f64, f64)) -> HydraulicState {
+fn run(
+    p: &HydraulicParams,
+    valve: Valve,
+    cylinder_velocity: f64,
+    t_end: f64,
+    h: f64,
+    mut each: impl FnMut(f64, f64),
+) -> HydraulicState {
     let mut rk4 = Rk4::default();
     let mut y = [0.0, 0.0];
     let steps = (t_end / h).round() as usize;
     for k in 0..steps {
         rk4.step(
             |_, y, dy| {
-                let s = HydraulicState { load_pressure: y[0], spool: y[1] };
+                let s = HydraulicState {
+                    load_pressure: y[0],
+                    spool: y[1],
+                };
                 let r = p.rates(&s, valve, cylinder_velocity);
                 dy[0] = r.load_pressure;
                 dy[1] = r.spool;
@@ -23,7 +33,10 @@ fn run(p: &HydraulicParams, valve: Valve, cylinder_velocity: f64, t_end: f64, h:
         );
         each((k + 1) as f64 * h, y[0]);
     }
-    HydraulicState { load_pressure: y[0], spool: y[1] }
+    HydraulicState {
+        load_pressure: y[0],
+        spool: y[1],
+    }
 }
 
 #[test]
@@ -35,12 +48,22 @@ fn spool_step_with_the_cylinder_held_matches_the_analytic_response() {
     let leak = p.flow_pressure_coeff + p.leakage_coeff;
     let p_ss = p.flow_gain * v / leak;
     let tau = p.oil_volume / (4.0 * p.bulk_modulus * leak);
-    assert!(p_ss < p.relief_pressure, "the step must stay below the relief");
+    assert!(
+        p_ss < p.relief_pressure,
+        "the step must stay below the relief"
+    );
     let mut worst: f64 = 0.0;
-    run(&p, Valve::Open { spool_command: v }, 0.0, 10.0 * tau, 1e-5, |t, pl| {
-        let exact = p_ss * (1.0 - (-t / tau).exp());
-        worst = worst.max((pl - exact).abs() / exact);
-    });
+    run(
+        &p,
+        Valve::Open { spool_command: v },
+        0.0,
+        10.0 * tau,
+        1e-5,
+        |t, pl| {
+            let exact = p_ss * (1.0 - (-t / tau).exp());
+            worst = worst.max((pl - exact).abs() / exact);
+        },
+    );
     assert!(worst < 1e-6, "worst relative error {worst}");
 }
 
@@ -53,7 +76,16 @@ fn paper_constants_need_about_2_5_mm_of_spool_at_pretension() {
     assert!((p.holding_spool(12.6e6) - 2.45e-3).abs() < 0.05e-3);
     assert!(p.holding_spool(12.6e6) < p.spool_max);
     // And the steady state of the ODE is that opening.
-    let hold = run(&p, Valve::Open { spool_command: p.holding_spool(12.6e6) }, 0.0, 0.05, 1e-5, |_, _| {});
+    let hold = run(
+        &p,
+        Valve::Open {
+            spool_command: p.holding_spool(12.6e6),
+        },
+        0.0,
+        0.05,
+        1e-5,
+        |_, _| {},
+    );
     assert!((hold.load_pressure / 12.6e6 - 1.0).abs() < 1e-9);
 }
 
@@ -61,10 +93,28 @@ fn paper_constants_need_about_2_5_mm_of_spool_at_pretension() {
 fn spool_commands_saturate_at_the_valve_range() {
     let p = HydraulicParams::default();
     let s = HydraulicState::default();
-    let full = p.rates(&s, Valve::Open { spool_command: p.spool_max }, 0.0);
-    let over = p.rates(&s, Valve::Open { spool_command: 10.0 * p.spool_max }, 0.0);
+    let full = p.rates(
+        &s,
+        Valve::Open {
+            spool_command: p.spool_max,
+        },
+        0.0,
+    );
+    let over = p.rates(
+        &s,
+        Valve::Open {
+            spool_command: 10.0 * p.spool_max,
+        },
+        0.0,
+    );
     assert_eq!(full, over);
-    let under = p.rates(&s, Valve::Open { spool_command: -10.0 * p.spool_max }, 0.0);
+    let under = p.rates(
+        &s,
+        Valve::Open {
+            spool_command: -10.0 * p.spool_max,
+        },
+        0.0,
+    );
     assert_eq!(under.load_pressure, -full.load_pressure);
 }
 
@@ -78,9 +128,20 @@ fn relief_valve_caps_the_pressure() {
     let leak = p.flow_pressure_coeff + p.leakage_coeff;
     let q = p.flow_gain * v - p.piston_area * inflow;
     let expected = (q + p.relief_coeff * p.relief_pressure) / (leak + p.relief_coeff);
-    let end = run(&p, Valve::Open { spool_command: v }, inflow, 0.05, 1e-5, |_, _| {});
+    let end = run(
+        &p,
+        Valve::Open { spool_command: v },
+        inflow,
+        0.05,
+        1e-5,
+        |_, _| {},
+    );
     assert!(expected > p.relief_pressure);
-    assert!((end.load_pressure / expected - 1.0).abs() < 1e-9, "{} vs {expected}", end.load_pressure);
+    assert!(
+        (end.load_pressure / expected - 1.0).abs() < 1e-9,
+        "{} vs {expected}",
+        end.load_pressure
+    );
 }
 
 #[test]
@@ -94,19 +155,31 @@ fn a_locked_tensioner_is_an_oil_spring() {
     let expected = p.pressure_per_volume() * p.piston_area * compression;
     assert!((end.load_pressure / expected - 1.0).abs() < 1e-9);
     // The force per metre of compression is the oil stiffness 4 βe A² / Vt.
-    assert!((p.cylinder_force(end.load_pressure) / compression / p.oil_stiffness() - 1.0).abs() < 1e-9);
+    assert!(
+        (p.cylinder_force(end.load_pressure) / compression / p.oil_stiffness() - 1.0).abs() < 1e-9
+    );
 }
 
 #[test]
 fn spool_lag_is_first_order() {
-    let p = HydraulicParams { spool_time_constant: 2e-3, ..HydraulicParams::default() };
+    let p = HydraulicParams {
+        spool_time_constant: 2e-3,
+        ..HydraulicParams::default()
+    };
     let mut rk4 = Rk4::default();
     let mut y = [0.0, 0.0];
     let (h, cmd) = (1e-5, 1e-3);
     for k in 0..200 {
         rk4.step(
             |_, y, dy| {
-                let r = p.rates(&HydraulicState { load_pressure: y[0], spool: y[1] }, Valve::Open { spool_command: cmd }, 0.0);
+                let r = p.rates(
+                    &HydraulicState {
+                        load_pressure: y[0],
+                        spool: y[1],
+                    },
+                    Valve::Open { spool_command: cmd },
+                    0.0,
+                );
                 dy[0] = r.load_pressure;
                 dy[1] = r.spool;
             },
@@ -121,11 +194,31 @@ fn spool_lag_is_first_order() {
 
 #[test]
 fn bad_constants_are_rejected_naming_the_field() {
-    let p = HydraulicParams { bulk_modulus: 0.0, ..HydraulicParams::default() };
-    assert_eq!(p.validate().unwrap_err().to_string(), "hydraulics.bulk_modulus = 0: must be positive");
-    let p = HydraulicParams { leakage_coeff: -1e-10, ..HydraulicParams::default() };
-    assert!(p.validate().unwrap_err().to_string().starts_with("hydraulics.leakage_coeff = -0.0000000001"));
-    let p = HydraulicParams { flow_gain: f64::INFINITY, ..HydraulicParams::default() };
-    assert_eq!(p.validate().unwrap_err().to_string(), "hydraulics.flow_gain = inf: must be finite");
+    let p = HydraulicParams {
+        bulk_modulus: 0.0,
+        ..HydraulicParams::default()
+    };
+    assert_eq!(
+        p.validate().unwrap_err().to_string(),
+        "hydraulics.bulk_modulus = 0: must be positive"
+    );
+    let p = HydraulicParams {
+        leakage_coeff: -1e-10,
+        ..HydraulicParams::default()
+    };
+    assert!(
+        p.validate()
+            .unwrap_err()
+            .to_string()
+            .starts_with("hydraulics.leakage_coeff = -0.0000000001")
+    );
+    let p = HydraulicParams {
+        flow_gain: f64::INFINITY,
+        ..HydraulicParams::default()
+    };
+    assert_eq!(
+        p.validate().unwrap_err().to_string(),
+        "hydraulics.flow_gain = inf: must be finite"
+    );
     HydraulicParams::default().validate().unwrap();
 }

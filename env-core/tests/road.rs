@@ -17,20 +17,27 @@ fn class_d(length: f64, dx: f64) -> Iso8608 {
 /// segments of `m` samples with 50 % overlap, each demeaned; evaluated by a
 /// direct DFT at bins `k_lo..=k_hi`.
 fn welch(h: &[f64], dx: f64, m: usize, k_lo: usize, k_hi: usize) -> Vec<(f64, f64)> {
-    let window: Vec<f64> = (0..m).map(|j| 0.5 * (1.0 - (2.0 * PI * j as f64 / m as f64).cos())).collect();
+    let window: Vec<f64> = (0..m)
+        .map(|j| 0.5 * (1.0 - (2.0 * PI * j as f64 / m as f64).cos()))
+        .collect();
     let w2: f64 = window.iter().map(|w| w * w).sum();
-    let starts: Vec<usize> = (0..).map(|s| s * m / 2).take_while(|s| s + m <= h.len()).collect();
+    let starts: Vec<usize> = (0..)
+        .map(|s| s * m / 2)
+        .take_while(|s| s + m <= h.len())
+        .collect();
     let mut psd = vec![0.0; k_hi - k_lo + 1];
     for &s in &starts {
         let seg = &h[s..s + m];
         let mean = seg.iter().sum::<f64>() / m as f64;
         for (slot, k) in psd.iter_mut().zip(k_lo..=k_hi) {
+            // Σ w (h − mean) e^(−2πi jk/m), with the twiddle by recurrence.
             let (mut re, mut im) = (0.0, 0.0);
-            let step = 2.0 * PI * k as f64 / m as f64;
-            for (j, (&v, &w)) in seg.iter().zip(&window).enumerate() {
-                let a = step * j as f64;
-                re += w * (v - mean) * a.cos();
-                im -= w * (v - mean) * a.sin();
+            let (step_sin, step_cos) = (2.0 * PI * k as f64 / m as f64).sin_cos();
+            let (mut c, mut s) = (1.0, 0.0);
+            for (&v, &w) in seg.iter().zip(&window) {
+                re += w * (v - mean) * c;
+                im -= w * (v - mean) * s;
+                (c, s) = (c * step_cos - s * step_sin, s * step_cos + c * step_sin);
             }
             *slot += 2.0 * dx * (re * re + im * im) / w2;
         }
@@ -62,13 +69,20 @@ fn class_d_psd_lies_within_the_class_bounds() {
                 let band: Vec<_> = est.iter().filter(|(n, _)| *n >= lo && *n < hi).collect();
                 if !band.is_empty() {
                     let measured = band.iter().map(|(_, p)| p).sum::<f64>() / band.len() as f64;
-                    let target = band.iter().map(|(n, _)| spec.psd(*n)).sum::<f64>() / band.len() as f64;
+                    let target =
+                        band.iter().map(|(n, _)| spec.psd(*n)).sum::<f64>() / band.len() as f64;
                     let ratio = measured / target;
-                    assert!(ratio > 0.5 && ratio < 2.0, "seed {seed}, {lo:.3}–{hi:.3} cycle/m: PSD ratio {ratio}");
+                    assert!(
+                        ratio > 0.5 && ratio < 2.0,
+                        "seed {seed}, {lo:.3}–{hi:.3} cycle/m: PSD ratio {ratio}"
+                    );
                     // Where a band holds enough bins to average, the estimate
                     // is far inside the bounds: a PSD off by a factor 1.5
                     // would fail this.
-                    assert!(band.len() < 4 || ratio > 0.7 && ratio < 1.4, "seed {seed}, {lo:.3}–{hi:.3} cycle/m: PSD ratio {ratio}");
+                    assert!(
+                        band.len() < 4 || ratio > 0.7 && ratio < 1.4,
+                        "seed {seed}, {lo:.3}–{hi:.3} cycle/m: PSD ratio {ratio}"
+                    );
                 }
                 lo = hi;
             }
@@ -95,7 +109,9 @@ fn class_d_rms_is_30_45_mm() {
 #[test]
 fn class_means_follow_iso_8608() {
     // Gd(n0) = 16, 64, 256, 1024, … × 1e-6 m³ for A, B, C, D, …
-    let expected = [16.0, 64.0, 256.0, 1024.0, 4096.0, 16384.0, 65536.0, 262144.0];
+    let expected = [
+        16.0, 64.0, 256.0, 1024.0, 4096.0, 16384.0, 65536.0, 262144.0,
+    ];
     for (class, e) in RoadClass::ALL.iter().zip(expected) {
         assert!((class.psd_at_n0() / (e * 1e-6) - 1.0).abs() < 1e-12);
     }
@@ -106,11 +122,21 @@ fn class_means_follow_iso_8608() {
 #[test]
 fn same_seed_same_road_other_seed_other_road() {
     let spec = class_d(200.0, 0.02);
-    let (a, b, c) = (spec.build(5).unwrap(), spec.build(5).unwrap(), spec.build(6).unwrap());
+    let (a, b, c) = (
+        spec.build(5).unwrap(),
+        spec.build(5).unwrap(),
+        spec.build(6).unwrap(),
+    );
     let bits = |p: &[f64]| p.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
     assert_eq!(bits(a.left.heights()), bits(b.left.heights()));
     assert_eq!(bits(a.right.heights()), bits(b.right.heights()));
-    let diff = a.left.heights().iter().zip(c.left.heights()).filter(|(x, y)| x != y).count();
+    let diff = a
+        .left
+        .heights()
+        .iter()
+        .zip(c.left.heights())
+        .filter(|(x, y)| x != y)
+        .count();
     assert!(diff > a.left.heights().len() * 9 / 10);
     // Left and right are independent draws by default.
     assert_ne!(bits(a.left.heights()), bits(a.right.heights()));
@@ -121,15 +147,34 @@ fn correlation_mixes_the_independent_sides() {
     let base = class_d(100.0, 0.02);
     let independent = base.build(3).unwrap();
     for rho in [0.6, 1.0] {
-        let mixed = Iso8608 { correlation: rho, ..base.clone() }.build(3).unwrap();
+        let mixed = Iso8608 {
+            correlation: rho,
+            ..base.clone()
+        }
+        .build(3)
+        .unwrap();
         assert_eq!(mixed.left, independent.left);
         let c = (1.0f64 - rho * rho).sqrt();
-        for ((r, l), i) in mixed.right.heights().iter().zip(independent.left.heights()).zip(independent.right.heights()) {
+        for ((r, l), i) in mixed
+            .right
+            .heights()
+            .iter()
+            .zip(independent.left.heights())
+            .zip(independent.right.heights())
+        {
             assert!((r - (rho * l + c * i)).abs() < 1e-15);
         }
     }
-    let bad = Iso8608 { correlation: 1.5, ..base };
-    assert!(bad.build(0).unwrap_err().to_string().starts_with("iso8608.correlation = 1.5"));
+    let bad = Iso8608 {
+        correlation: 1.5,
+        ..base
+    };
+    assert!(
+        bad.build(0)
+            .unwrap_err()
+            .to_string()
+            .starts_with("iso8608.correlation = 1.5")
+    );
 }
 
 #[test]
@@ -160,13 +205,27 @@ fn obstacle_course_has_four_triangles_after_50_m() {
         assert_eq!(p.height(start), 0.0);
         assert!((p.height(start + 0.5) - 0.15).abs() < 1e-12, "apex {k}");
         assert!((p.height(start + 0.25) - 0.075).abs() < 1e-12);
-        assert!((p.sample(start + 0.2).1 - 0.3).abs() < 1e-9, "rising slope 0.15/0.5");
-        assert!((p.sample(start + 0.8).1 + 0.3).abs() < 1e-9, "falling slope");
+        assert!(
+            (p.sample(start + 0.2).1 - 0.3).abs() < 1e-9,
+            "rising slope 0.15/0.5"
+        );
+        assert!(
+            (p.sample(start + 0.8).1 + 0.3).abs() < 1e-9,
+            "falling slope"
+        );
         assert_eq!(p.height(start + 2.5), 0.0);
     }
     assert!((road.length() - (50.0 + 15.0 + 1.0 + 30.0)).abs() < 1e-9);
-    let bad = ObstacleCourse { spacing: 0.5, ..ObstacleCourse::default() };
-    assert!(bad.build().unwrap_err().to_string().contains("bumps overlap"));
+    let bad = ObstacleCourse {
+        spacing: 0.5,
+        ..ObstacleCourse::default()
+    };
+    assert!(
+        bad.build()
+            .unwrap_err()
+            .to_string()
+            .contains("bumps overlap")
+    );
 }
 
 #[test]

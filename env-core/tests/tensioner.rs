@@ -41,7 +41,8 @@ fn cylinder_velocity_matches_a_finite_difference() {
     for k in 0..=20 {
         let theta = lo + (hi - lo) * k as f64 / 20.0;
         let theta_dot = 0.7;
-        let fd = (t.cylinder_length(theta + h) - t.cylinder_length(theta - h)) / (2.0 * h) * theta_dot;
+        let fd =
+            (t.cylinder_length(theta + h) - t.cylinder_length(theta - h)) / (2.0 * h) * theta_dot;
         let v = t.cylinder_velocity(theta, theta_dot);
         assert!((v - fd).abs() < 1e-8, "θ = {theta}: {v} vs {fd}");
         // In this geometry the cylinder shortens as θ grows (dL1/dθ < 0).
@@ -73,8 +74,10 @@ fn lever_is_the_moment_arm_by_cross_product() {
 
 #[test]
 fn bad_geometry_is_rejected_naming_the_field() {
-    let mut t = TensionerParams::default();
-    t.arm_length = -0.3;
+    let t = TensionerParams {
+        arm_length: -0.3,
+        ..TensionerParams::default()
+    };
     assert_eq!(
         t.validate(),
         Err(ParamError::NotPositive {
@@ -82,25 +85,41 @@ fn bad_geometry_is_rejected_naming_the_field() {
             value: -0.3
         })
     );
-    let mut t = TensionerParams::default();
-    t.hinge_distance = f64::NAN;
-    assert!(t.validate().unwrap_err().to_string().starts_with("tensioner.hinge_distance = NaN"));
+    let t = TensionerParams {
+        hinge_distance: f64::NAN,
+        ..TensionerParams::default()
+    };
+    assert!(
+        t.validate()
+            .unwrap_err()
+            .to_string()
+            .starts_with("tensioner.hinge_distance = NaN")
+    );
 
     // The hull hinge in line with the arm's travel: dead centre.
-    let mut t = TensionerParams::default();
-    t.hinge_angle = t.theta0 + 0.1;
+    let t = TensionerParams {
+        hinge_angle: TensionerParams::default().theta0 + 0.1,
+        ..TensionerParams::default()
+    };
     let msg = t.validate().unwrap_err().to_string();
     assert!(msg.contains("dead centre"), "{msg}");
 
     // A cylinder too short to reach the lower stop.
-    let mut t = TensionerParams::default();
-    t.cylinder_max_length = 0.60;
+    let t = TensionerParams {
+        cylinder_max_length: 0.60,
+        ..TensionerParams::default()
+    };
     let msg = t.validate().unwrap_err().to_string();
-    assert!(msg.starts_with("tensioner.cylinder_max_length = 0.6"), "{msg}");
+    assert!(
+        msg.starts_with("tensioner.cylinder_max_length = 0.6"),
+        "{msg}"
+    );
     assert!(msg.contains("0.0338 m longer than it can"), "{msg}");
 
-    let mut t = TensionerParams::default();
-    t.cylinder_min_length = 0.45;
+    let t = TensionerParams {
+        cylinder_min_length: 0.45,
+        ..TensionerParams::default()
+    };
     let msg = t.validate().unwrap_err().to_string();
     assert!(msg.contains("shorter than it can"), "{msg}");
 }

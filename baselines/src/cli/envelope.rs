@@ -42,7 +42,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .iter()
         .enumerate()
         .map(|(i, c)| match c {
-            Contact::Wrapped { length, .. } => json!({"circle": names[i], "contact": "wrapped", "arc_m": length}),
+            Contact::Wrapped { length, .. } => {
+                json!({"circle": names[i], "contact": "wrapped", "arc_m": length})
+            }
             Contact::Point { .. } => json!({"circle": names[i], "contact": "point", "arc_m": 0.0}),
             Contact::Clear => json!({"circle": names[i], "contact": "clear", "arc_m": 0.0}),
         })
@@ -71,14 +73,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
         println!("reference vehicle, design position");
-        println!("  theta0          {theta0:.6} rad ({:.2}°)", theta0.to_degrees());
+        println!(
+            "  theta0          {theta0:.6} rad ({:.2}°)",
+            theta0.to_degrees()
+        );
         println!("  L(theta0)       {:.6} m", envelope.length);
         println!("  dL/dtheta       {dl_dtheta:.6} m/rad");
-        println!("  travel          [{theta_min:.4}, {theta_max:.4}] rad, L from {l_min:.4} to {l_max:.4} m");
+        println!(
+            "  travel          [{theta_min:.4}, {theta_max:.4}] rad, L from {l_min:.4} to {l_max:.4} m"
+        );
         println!("  straight spans  {:.6} m", envelope.straight_length());
         println!("  wrapped arcs    {:.6} m", envelope.wrapped_length());
         for s in &envelope.spans {
-            println!("    {:>10} -> {:<10} {:.6} m", names[s.from], names[s.to], s.length);
+            println!(
+                "    {:>10} -> {:<10} {:.6} m",
+                names[s.from], names[s.to], s.length
+            );
         }
     }
     Ok(())

@@ -76,14 +76,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     // that is the table's own grid, so the values are the table's.
     let length = road.length();
     let points = (length / args.dx + 1e-9).floor() as usize + 1;
-    let file = File::create(&args.csv)
-        .with_context(|| format!("cannot write {}", args.csv.display()))?;
+    let file =
+        File::create(&args.csv).with_context(|| format!("cannot write {}", args.csv.display()))?;
     let mut out = BufWriter::new(file);
     let write_err = || format!("writing {}", args.csv.display());
     writeln!(out, "x,h_left,h_right").with_context(write_err)?;
     for i in 0..points {
         let x = i as f64 * args.dx;
-        writeln!(out, "{x},{},{}", road.left.height(x), road.right.height(x)).with_context(write_err)?;
+        writeln!(out, "{x},{},{}", road.left.height(x), road.right.height(x))
+            .with_context(write_err)?;
     }
     out.flush().with_context(write_err)?;
     Ok(())

@@ -1,0 +1,66 @@
+//! The vehicle's parameters as one serde tree, loadable from TOML or JSON.
+//! Every field defaults to the reference vehicle of `vehicle.md`, so a file
+//! need only name what it changes.
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::error::ParamError;
+use crate::hydraulics::HydraulicParams;
+use crate::running_gear::RunningGearParams;
+use crate::tensioner::TensionerParams;
+
+/// Parameters of one vehicle (both sides are built alike).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct VehicleParams {
+    /// Wheel layout in the design position.
+    pub running_gear: RunningGearParams,
+    /// Idler arm and cylinder geometry.
+    pub tensioner: TensionerParams,
+    /// Servo valve and cylinder.
+    pub hydraulics: HydraulicParams,
+}
+
+/// Why a parameter file was not accepted.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum LoadError {
+    #[error("cannot parse TOML parameters: {0}")]
+    Toml(#[from] toml::de::Error),
+    #[error("cannot parse JSON parameters at {path}: {source}")]
+    Json {
+        /// Dotted path of the field where parsing failed.
+        path: String,
+        source: serde_json::Error,
+    },
+    #[error("invalid parameters: {0}")]
+    Invalid(#[from] ParamError),
+}
+
+impl VehicleParams {
+    /// Checks every section.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        self.running_gear.validate()?;
+        self.tensioner.validate()?;
+        self.hydraulics.validate()
+    }
+
+    /// Parses and validates TOML.
+    pub fn from_toml(text: &str) -> Result<Self, LoadError> {
+        let params: Self = toml::from_str(text)?;
+        params.validate()?;
+        Ok(params)
+    }
+
+    /// Parses and validates JSON.
+    pub fn from_json(text: &str) -> Result<Self, LoadError> {
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let params: Self = serde_path_to_error::deserialize(de).map_err(|e| LoadError::Json {
+            path: e.path().to_string(),
+            source: e.into_inner(),
+        })?;
+        params.validate()?;
+        Ok(params)
+    }
+}
