@@ -13,12 +13,14 @@
 //! - [`road`]: flat, obstacle-course and ISO 8608 road profiles.
 //! - [`params`]: all of the vehicle's parameters, from TOML or JSON.
 //! - [`integrate`]: fixed-step integrators.
+//! - [`render`]: a side-view picture of both track systems.
 
 pub mod envelope;
 pub mod error;
 pub mod hydraulics;
 pub mod integrate;
 pub mod params;
+pub mod render;
 pub mod road;
 pub mod running_gear;
 pub mod tensioner;
