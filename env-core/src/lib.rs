@@ -24,6 +24,7 @@ pub mod render;
 pub mod road;
 pub mod running_gear;
 pub mod tensioner;
+pub mod vehicle;
 
 pub use error::ParamError;
 pub use params::VehicleParams;

@@ -9,6 +9,10 @@ use crate::error::ParamError;
 use crate::hydraulics::HydraulicParams;
 use crate::running_gear::RunningGearParams;
 use crate::tensioner::TensionerParams;
+use crate::vehicle::params::{
+    ContactParams, DriveParams, HullParams, IdlerArmParams, IntegrationParams, SuspensionParams,
+    TrackParams,
+};
 
 /// Parameters of one vehicle (both sides are built alike).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -18,8 +22,22 @@ pub struct VehicleParams {
     pub running_gear: RunningGearParams,
     /// Idler arm and cylinder geometry.
     pub tensioner: TensionerParams,
+    /// Idler and torsion-arm masses, stroke stops.
+    pub idler_arm: IdlerArmParams,
     /// Servo valve and cylinder.
     pub hydraulics: HydraulicParams,
+    /// Hull mass and inertia.
+    pub hull: HullParams,
+    /// Road arms, torsion bars, dampers and stops.
+    pub suspension: SuspensionParams,
+    /// Track shoes and bushings.
+    pub track: TrackParams,
+    /// Penalty contacts.
+    pub contact: ContactParams,
+    /// Sprocket drive and speed controller.
+    pub drive: DriveParams,
+    /// Time stepping.
+    pub integration: IntegrationParams,
 }
 
 /// Why a parameter file was not accepted.
@@ -43,7 +61,14 @@ impl VehicleParams {
     pub fn validate(&self) -> Result<(), ParamError> {
         self.running_gear.validate()?;
         self.tensioner.validate()?;
-        self.hydraulics.validate()
+        self.idler_arm.validate()?;
+        self.hydraulics.validate()?;
+        self.hull.validate()?;
+        self.suspension.validate()?;
+        self.track.validate()?;
+        self.contact.validate()?;
+        self.drive.validate()?;
+        self.integration.validate()
     }
 
     /// Parses and validates TOML.

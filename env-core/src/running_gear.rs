@@ -24,6 +24,8 @@ pub struct RunningGearParams {
     pub sprocket_centre: [f64; 2],
     /// Sprocket pitch radius (m), p / (2 sin(π/11)) for 11 teeth.
     pub sprocket_radius: f64,
+    /// Sprocket teeth. vehicle.md: 11.
+    pub sprocket_teeth: usize,
     /// Road-wheel centres `[x, z]` in the design position, wheel 1 (front) to
     /// wheel 6 (rear) (m).
     pub road_wheel_centres: [[f64; 2]; ROAD_WHEELS],
@@ -43,6 +45,7 @@ impl Default for RunningGearParams {
         Self {
             sprocket_centre: [-3.30, 0.86],
             sprocket_radius: 0.327,
+            sprocket_teeth: 11,
             road_wheel_centres: [
                 [2.15, 0.33],
                 [1.29, 0.33],
@@ -85,6 +88,13 @@ impl RunningGearParams {
         error::finite("running_gear.sprocket_centre[0]", self.sprocket_centre[0])?;
         error::finite("running_gear.sprocket_centre[1]", self.sprocket_centre[1])?;
         error::positive("running_gear.sprocket_radius", self.sprocket_radius)?;
+        if self.sprocket_teeth < 3 {
+            return Err(error::out_of_range(
+                "running_gear.sprocket_teeth",
+                self.sprocket_teeth as f64,
+                "a sprocket needs at least 3 teeth",
+            ));
+        }
         for (k, c) in self.road_wheel_centres.iter().enumerate() {
             error::finite(&format!("running_gear.road_wheel_centres[{k}][0]"), c[0])?;
             error::finite(&format!("running_gear.road_wheel_centres[{k}][1]"), c[1])?;

@@ -1,0 +1,106 @@
+//! Where each coordinate lives in the flat state vector.
+//!
+//! The state is y = [q | v | h]: generalised positions q, their velocities v
+//! (same layout), and the hydraulic states h. q holds the hull (x, z, pitch,
+//! roll), then each side's block, left then right. A side's block is laid out
+//! struct-of-arrays: all shoes' x, all z, all angles; then the six road-arm
+//! bodies' x, z, angle; the idler-arm body's x, z, angle; the sprocket angle.
+//! h holds, per side, the load pressure p_L and the spool displacement.
+
+use crate::Side;
+use crate::running_gear::ROAD_WHEELS;
+
+/// Hull coordinates in q.
+pub const HULL_X: usize = 0;
+pub const HULL_Z: usize = 1;
+pub const HULL_PITCH: usize = 2;
+pub const HULL_ROLL: usize = 3;
+const HULL_DOF: usize = 4;
+
+/// Index arithmetic for a vehicle with `shoes` shoes a side.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Layout {
+    /// Shoes a side.
+    pub shoes: usize,
+}
+
+impl Layout {
+    /// Coordinates in one side's block.
+    pub const fn side_dof(self) -> usize {
+        3 * self.shoes + 3 * ROAD_WHEELS + 3 + 1
+    }
+    /// Length of q (and of v).
+    pub const fn nq(self) -> usize {
+        HULL_DOF + 2 * self.side_dof()
+    }
+    /// Length of the whole state y.
+    pub const fn len(self) -> usize {
+        2 * self.nq() + 4
+    }
+    /// Start of `side`'s block in q.
+    pub const fn side(self, side: Side) -> usize {
+        HULL_DOF + side as usize * self.side_dof()
+    }
+    /// Shoe coordinates of `side`: (x, z, angle) starts; index with the shoe.
+    pub const fn shoes(self, side: Side) -> [usize; 3] {
+        let b = self.side(side);
+        [b, b + self.shoes, b + 2 * self.shoes]
+    }
+    /// Road-arm body coordinates of `side`: (x, z, angle) starts; index with
+    /// the station 0 (front) … 5 (rear).
+    pub const fn arms(self, side: Side) -> [usize; 3] {
+        let b = self.side(side) + 3 * self.shoes;
+        [b, b + ROAD_WHEELS, b + 2 * ROAD_WHEELS]
+    }
+    /// Idler-arm body coordinates of `side`: x, z, angle.
+    pub const fn idler(self, side: Side) -> [usize; 3] {
+        let b = self.side(side) + 3 * self.shoes + 3 * ROAD_WHEELS;
+        [b, b + 1, b + 2]
+    }
+    /// Sprocket angle of `side`.
+    pub const fn sprocket(self, side: Side) -> usize {
+        self.side(side) + 3 * self.shoes + 3 * ROAD_WHEELS + 3
+    }
+    /// p_L of `side` in y.
+    pub const fn load_pressure(self, side: Side) -> usize {
+        2 * self.nq() + 2 * side as usize
+    }
+    /// Spool displacement of `side` in y.
+    pub const fn spool(self, side: Side) -> usize {
+        self.load_pressure(side) + 1
+    }
+    /// A readable name for coordinate `i` of y, for error messages.
+    pub fn name(self, i: usize) -> String {
+        let nq = self.nq();
+        if i >= 2 * nq {
+            let side = if (i - 2 * nq) < 2 { "left" } else { "right" };
+            let what = if (i - 2 * nq) % 2 == 0 {
+                "load pressure"
+            } else {
+                "spool"
+            };
+            return format!("{side} {what}");
+        }
+        let (rate, q) = if i >= nq { (" rate", i - nq) } else { ("", i) };
+        let hull = ["hull x", "hull z", "hull pitch", "hull roll"];
+        if q < HULL_DOF {
+            return format!("{}{rate}", hull[q]);
+        }
+        let side_index = (q - HULL_DOF) / self.side_dof();
+        let side = if side_index == 0 { "left" } else { "right" };
+        let k = (q - HULL_DOF) % self.side_dof();
+        let axis = ["x", "z", "angle"];
+        let n = self.shoes;
+        let what = if k < 3 * n {
+            format!("shoe {} {}", k % n, axis[k / n])
+        } else if k < 3 * n + 3 * ROAD_WHEELS {
+            let j = k - 3 * n;
+            format!("road arm {} {}", j % ROAD_WHEELS + 1, axis[j / ROAD_WHEELS])
+        } else if k < 3 * n + 3 * ROAD_WHEELS + 3 {
+            format!("idler arm {}", axis[k - 3 * n - 3 * ROAD_WHEELS])
+        } else {
+            "sprocket angle".to_string()
+        };
+        format!("{side} {what}{rate}")
+    }
+}

@@ -1,0 +1,407 @@
+//! Parameters of the multibody vehicle beyond the running-gear layout and
+//! the tensioner: masses, suspension, track, contacts, drive and integration.
+//! `Default` is the reference vehicle of `vehicle.md`; values marked *tune*
+//! there come from the static solve ([`super::settle::tune`]) and are recorded
+//! in the README.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{self, ParamError};
+
+/// The hull: one rigid body with longitudinal position, heave, pitch and roll.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct HullParams {
+    /// Mass carried as the hull: the sprung 26 000 kg of vehicle.md plus the
+    /// two sprockets (150 kg each) and eight support rollers (20 kg each),
+    /// which ride rigidly on it here (kg).
+    pub mass: f64,
+    /// Pitch inertia about the centre of mass (kg m²). vehicle.md: 1.0e5.
+    pub pitch_inertia: f64,
+    /// Roll inertia about the centre of mass (kg m²). vehicle.md: 1.4e4.
+    pub roll_inertia: f64,
+    /// Centre of mass `[x, z]` in the design side frame (m). vehicle.md: (0, 1.20).
+    pub centre_of_mass: [f64; 2],
+    /// Distance between the two track systems' centre planes (m). vehicle.md: 2.80.
+    pub gauge: f64,
+    /// Gravitational acceleration (m/s²).
+    pub gravity: f64,
+}
+
+impl Default for HullParams {
+    fn default() -> Self {
+        Self {
+            mass: 26_000.0 + 2.0 * 150.0 + 8.0 * 20.0,
+            pitch_inertia: 1.0e5,
+            roll_inertia: 1.4e4,
+            centre_of_mass: [0.0, 1.20],
+            gauge: 2.80,
+            gravity: 9.81,
+        }
+    }
+}
+
+/// Road arms, torsion bars, dampers and stops, alike on all six stations.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SuspensionParams {
+    /// Arm pivot relative to its wheel centre in the design position `[x, z]`
+    /// (m). vehicle.md: (0.39, 0.225), trailing arms 30° below horizontal.
+    pub pivot_offset: [f64; 2],
+    /// Road-wheel pair mass (kg). vehicle.md: 110.
+    pub wheel_mass: f64,
+    /// Road-arm mass, as a uniform rod from pivot to wheel (kg). vehicle.md: 75.
+    pub arm_mass: f64,
+    /// Torsion-bar stiffness (N m/rad). vehicle.md: 4.0e4.
+    pub torsion_stiffness: f64,
+    /// Torsion-bar preload torque at the design angle, per station 1 (front)
+    /// … 6 (rear), positive pushing the wheel down (N m). *tune*: it holds the
+    /// arms at their design angles under the static load.
+    pub torsion_preload: [f64; 6],
+    /// Torsion-bar damping (N m s/rad). vehicle.md: 500.
+    pub torsion_damping: f64,
+    /// Shock-absorber damping, at the wheel (N s/m). vehicle.md: 1.8e4.
+    pub shock_damping: f64,
+    /// Stations 1 … 6 that carry a shock absorber. vehicle.md: 1, 2 and 6.
+    pub shock_stations: [bool; 6],
+    /// Bump and rebound stops: wheel travel from the design position either
+    /// way (m). vehicle.md: 0.25.
+    pub stop_travel: f64,
+    /// Stop stiffness beyond that travel, at the wheel (N/m).
+    pub stop_stiffness: f64,
+    /// Stiffness of the bushing that pins each arm (and the idler arm) to the
+    /// hull, radial (N/m). Chosen stiff enough to act as a revolute joint
+    /// (0.4 mm under a 40 kN load) and soft enough for the 1e-4 s step.
+    pub pivot_stiffness: f64,
+    /// Damping of that bushing (N s/m).
+    pub pivot_damping: f64,
+}
+
+impl Default for SuspensionParams {
+    fn default() -> Self {
+        Self {
+            pivot_offset: [0.39, 0.225],
+            wheel_mass: 110.0,
+            arm_mass: 75.0,
+            torsion_stiffness: 4.0e4,
+            torsion_preload: [0.0; 6],
+            torsion_damping: 500.0,
+            shock_damping: 1.8e4,
+            shock_stations: [true, true, false, false, false, true],
+            stop_travel: 0.25,
+            stop_stiffness: 2.0e7,
+            pivot_stiffness: 1.0e8,
+            pivot_damping: 2.0e4,
+        }
+    }
+}
+
+/// Masses of the tensioner's moving parts and its stroke stops.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct IdlerArmParams {
+    /// Idler mass, at the idler centre (kg). vehicle.md: 120.
+    pub idler_mass: f64,
+    /// Torsion-arm mass, as a uniform rod from P0 to the idler centre (kg).
+    /// vehicle.md: 60.
+    pub arm_mass: f64,
+    /// Stiffness of the stroke end stops beyond θ0 ± Δθmax (N m/rad).
+    pub stop_stiffness: f64,
+}
+
+impl Default for IdlerArmParams {
+    fn default() -> Self {
+        Self {
+            idler_mass: 120.0,
+            arm_mass: 60.0,
+            stop_stiffness: 2.0e6,
+        }
+    }
+}
+
+/// The track: a chain of rigid shoes joined by rubber bushings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrackParams {
+    /// Shoes a side. Paper: 84.
+    pub shoes: usize,
+    /// Shoe mass (kg). Paper: 28.1.
+    pub shoe_mass: f64,
+    /// Shoe inertia about its centre, in the side plane (kg m²). Paper: 0.12.
+    pub shoe_inertia: f64,
+    /// Pin-to-pin pitch (m). Paper: 0.1843.
+    pub pitch: f64,
+    /// e: from the pin line in to the running surface the wheels roll on (m).
+    /// *tune*: it sets the pretension.
+    pub running_offset: f64,
+    /// From the pin line out to the ground face (m). vehicle.md: 0.05.
+    pub ground_offset: f64,
+    /// Bushing radial stiffness (N/m). vehicle.md: 5e7.
+    pub bushing_stiffness: f64,
+    /// Bushing radial damping (N s/m). vehicle.md: 2e3.
+    pub bushing_damping: f64,
+    /// Bushing torsional stiffness (N m/rad). vehicle.md: 500.
+    pub bushing_torsion_stiffness: f64,
+    /// Bushing torsional damping (N m s/rad). vehicle.md: 10.
+    pub bushing_torsion_damping: f64,
+}
+
+impl Default for TrackParams {
+    fn default() -> Self {
+        Self {
+            shoes: 84,
+            shoe_mass: 28.1,
+            shoe_inertia: 0.12,
+            pitch: 0.1843,
+            running_offset: 0.0125,
+            ground_offset: 0.05,
+            bushing_stiffness: 5e7,
+            bushing_damping: 2e3,
+            bushing_torsion_stiffness: 500.0,
+            bushing_torsion_damping: 10.0,
+        }
+    }
+}
+
+/// Penalty contacts.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ContactParams {
+    /// Wheel or roller on a shoe's running surface, normal stiffness (N/m).
+    /// vehicle.md: 2e7.
+    pub wheel_stiffness: f64,
+    /// Wheel–shoe damping as a fraction of critical for a shoe on that spring.
+    /// vehicle.md: 0.3.
+    pub wheel_damping_ratio: f64,
+    /// Sprocket tooth flank on a pin, normal stiffness (N/m). vehicle.md: 5e7.
+    pub tooth_stiffness: f64,
+    /// Tooth height above the pitch circle: a pin pushed out beyond it has
+    /// jumped the tooth (m).
+    pub tooth_height: f64,
+    /// Flank angle from the radial direction (rad): a loaded pin is pushed
+    /// out along the flank by tan(angle) of the load.
+    pub flank_angle: f64,
+    /// Shoe ground face on the road, stiffness per contact point (N/m), two
+    /// points a shoe. vehicle.md: 1e7.
+    pub ground_stiffness: f64,
+    /// Ground damping as a fraction of critical for half a shoe on that
+    /// spring. vehicle.md: 0.3.
+    pub ground_damping_ratio: f64,
+    /// Where the two ground points sit along the shoe, ± from its centre (m).
+    pub ground_point_offset: f64,
+    /// Coulomb friction coefficient of the ground. vehicle.md: 0.8.
+    pub friction: f64,
+    /// Sliding speed over which friction is regularised: it grows linearly to
+    /// its Coulomb value at this speed (m/s). vehicle.md: 0.05.
+    pub friction_regularisation: f64,
+}
+
+impl Default for ContactParams {
+    fn default() -> Self {
+        Self {
+            wheel_stiffness: 2e7,
+            wheel_damping_ratio: 0.3,
+            tooth_stiffness: 5e7,
+            tooth_height: 0.05,
+            flank_angle: 15f64.to_radians(),
+            ground_stiffness: 1e7,
+            ground_damping_ratio: 0.3,
+            ground_point_offset: 0.075,
+            friction: 0.8,
+            friction_regularisation: 0.05,
+        }
+    }
+}
+
+/// The sprocket drive and its speed controller.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DriveParams {
+    /// Sprocket inertia about its axle, including the final drive reflected
+    /// to it (kg m²).
+    pub sprocket_inertia: f64,
+    /// Torque limit per sprocket (N m). vehicle.md: 40 kN m.
+    pub max_torque: f64,
+    /// Engine power shared by both sprockets (W). vehicle.md: 735 kW.
+    pub max_power: f64,
+    /// Speed controller: sprocket torque per m/s of speed error (N m s/m).
+    pub speed_kp: f64,
+    /// Speed controller: sprocket torque per metre of integrated error (N m/m).
+    pub speed_ki: f64,
+}
+
+impl Default for DriveParams {
+    fn default() -> Self {
+        Self {
+            sprocket_inertia: 15.0,
+            max_torque: 40e3,
+            max_power: 735e3,
+            speed_kp: 4e4,
+            speed_ki: 1e4,
+        }
+    }
+}
+
+/// The time-stepping scheme.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Scheme {
+    /// Classic fourth-order Runge–Kutta, the paper's scheme.
+    Rk4,
+    /// Semi-implicit (symplectic) Euler: velocities first, then positions
+    /// with the new velocities; one force evaluation a step.
+    Symplectic,
+}
+
+/// Integration settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct IntegrationParams {
+    /// Scheme.
+    pub scheme: Scheme,
+    /// Fixed step (s). Paper: 1e-4.
+    pub step: f64,
+    /// Steps between refreshes of the contact-candidate lists.
+    pub candidate_refresh: usize,
+}
+
+impl Default for IntegrationParams {
+    fn default() -> Self {
+        Self {
+            scheme: Scheme::Symplectic,
+            step: 1e-4,
+            candidate_refresh: 20,
+        }
+    }
+}
+
+impl HullParams {
+    pub fn validate(&self) -> Result<(), ParamError> {
+        error::positive("hull.mass", self.mass)?;
+        error::positive("hull.pitch_inertia", self.pitch_inertia)?;
+        error::positive("hull.roll_inertia", self.roll_inertia)?;
+        error::finite("hull.centre_of_mass[0]", self.centre_of_mass[0])?;
+        error::finite("hull.centre_of_mass[1]", self.centre_of_mass[1])?;
+        error::positive("hull.gauge", self.gauge)?;
+        error::positive("hull.gravity", self.gravity)
+    }
+}
+
+impl SuspensionParams {
+    pub fn validate(&self) -> Result<(), ParamError> {
+        error::finite("suspension.pivot_offset[0]", self.pivot_offset[0])?;
+        error::finite("suspension.pivot_offset[1]", self.pivot_offset[1])?;
+        let arm = (self.pivot_offset[0].powi(2) + self.pivot_offset[1].powi(2)).sqrt();
+        if arm < 0.05 {
+            return Err(error::out_of_range(
+                "suspension.pivot_offset",
+                arm,
+                "the arm must be at least 0.05 m long",
+            ));
+        }
+        error::positive("suspension.wheel_mass", self.wheel_mass)?;
+        error::positive("suspension.arm_mass", self.arm_mass)?;
+        error::positive("suspension.torsion_stiffness", self.torsion_stiffness)?;
+        for (k, p) in self.torsion_preload.iter().enumerate() {
+            error::finite(&format!("suspension.torsion_preload[{k}]"), *p)?;
+        }
+        error::non_negative("suspension.torsion_damping", self.torsion_damping)?;
+        error::non_negative("suspension.shock_damping", self.shock_damping)?;
+        error::positive("suspension.stop_travel", self.stop_travel)?;
+        error::positive("suspension.stop_stiffness", self.stop_stiffness)?;
+        error::positive("suspension.pivot_stiffness", self.pivot_stiffness)?;
+        error::non_negative("suspension.pivot_damping", self.pivot_damping)
+    }
+}
+
+impl IdlerArmParams {
+    pub fn validate(&self) -> Result<(), ParamError> {
+        error::positive("idler_arm.idler_mass", self.idler_mass)?;
+        error::positive("idler_arm.arm_mass", self.arm_mass)?;
+        error::positive("idler_arm.stop_stiffness", self.stop_stiffness)
+    }
+}
+
+impl TrackParams {
+    pub fn validate(&self) -> Result<(), ParamError> {
+        if self.shoes < 10 {
+            return Err(error::out_of_range(
+                "track.shoes",
+                self.shoes as f64,
+                "a loop needs at least 10 shoes",
+            ));
+        }
+        error::positive("track.shoe_mass", self.shoe_mass)?;
+        error::positive("track.shoe_inertia", self.shoe_inertia)?;
+        error::positive("track.pitch", self.pitch)?;
+        error::non_negative("track.running_offset", self.running_offset)?;
+        error::non_negative("track.ground_offset", self.ground_offset)?;
+        error::positive("track.bushing_stiffness", self.bushing_stiffness)?;
+        error::non_negative("track.bushing_damping", self.bushing_damping)?;
+        error::positive(
+            "track.bushing_torsion_stiffness",
+            self.bushing_torsion_stiffness,
+        )?;
+        error::non_negative(
+            "track.bushing_torsion_damping",
+            self.bushing_torsion_damping,
+        )
+    }
+}
+
+impl ContactParams {
+    pub fn validate(&self) -> Result<(), ParamError> {
+        error::positive("contact.wheel_stiffness", self.wheel_stiffness)?;
+        error::non_negative("contact.wheel_damping_ratio", self.wheel_damping_ratio)?;
+        error::positive("contact.tooth_stiffness", self.tooth_stiffness)?;
+        error::positive("contact.tooth_height", self.tooth_height)?;
+        error::non_negative("contact.flank_angle", self.flank_angle)?;
+        if self.flank_angle >= std::f64::consts::FRAC_PI_2 {
+            return Err(error::out_of_range(
+                "contact.flank_angle",
+                self.flank_angle,
+                "must be below π/2 rad",
+            ));
+        }
+        error::positive("contact.ground_stiffness", self.ground_stiffness)?;
+        error::non_negative("contact.ground_damping_ratio", self.ground_damping_ratio)?;
+        error::non_negative("contact.ground_point_offset", self.ground_point_offset)?;
+        error::non_negative("contact.friction", self.friction)?;
+        error::positive(
+            "contact.friction_regularisation",
+            self.friction_regularisation,
+        )
+    }
+}
+
+impl DriveParams {
+    pub fn validate(&self) -> Result<(), ParamError> {
+        error::positive("drive.sprocket_inertia", self.sprocket_inertia)?;
+        error::positive("drive.max_torque", self.max_torque)?;
+        error::positive("drive.max_power", self.max_power)?;
+        error::non_negative("drive.speed_kp", self.speed_kp)?;
+        error::non_negative("drive.speed_ki", self.speed_ki)
+    }
+}
+
+impl IntegrationParams {
+    pub fn validate(&self) -> Result<(), ParamError> {
+        error::positive("integration.step", self.step)?;
+        if self.step > 1e-3 {
+            return Err(error::out_of_range(
+                "integration.step",
+                self.step,
+                "above 1e-3 s the contact and bushing springs are not resolved \
+                 (symplectic Euler is stable to about 4.5e-4 s, RK4 to 7e-4 s)",
+            ));
+        }
+        if self.candidate_refresh == 0 {
+            return Err(error::out_of_range(
+                "integration.candidate_refresh",
+                0.0,
+                "must be at least 1 step",
+            ));
+        }
+        Ok(())
+    }
+}

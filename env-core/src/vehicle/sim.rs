@@ -1,0 +1,181 @@
+//! Stepping the vehicle: the two fixed-step schemes, contact-candidate
+//! refreshes, and the non-finite check.
+
+use std::sync::Arc;
+
+use thiserror::Error;
+
+use super::Vehicle;
+use super::forces::{Candidates, Inputs, Probe, Scratch};
+use super::params::Scheme;
+use crate::integrate::Rk4;
+use crate::road::Road;
+
+/// The simulation failed.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum SimError {
+    /// A coordinate became NaN or infinite; the state is left as it was
+    /// before the step.
+    #[error("non-finite state at t = {time} s: {coordinate} = {value}")]
+    NonFinite {
+        time: f64,
+        coordinate: String,
+        value: f64,
+    },
+    /// A state vector of the wrong length was handed in.
+    #[error("state has {got} entries, the vehicle needs {expected}")]
+    StateLength { got: usize, expected: usize },
+}
+
+/// A vehicle on a road, stepping at a fixed step.
+#[derive(Debug, Clone)]
+pub struct Sim {
+    vehicle: Arc<Vehicle>,
+    road: Arc<Road>,
+    y: Vec<f64>,
+    time: f64,
+    steps: u64,
+    /// Mass-proportional damping used while settling (1/s); zero otherwise.
+    relax: f64,
+    candidates: Candidates,
+    scratch: Scratch,
+    rk4: Rk4,
+    dy: Vec<f64>,
+    previous: Vec<f64>,
+}
+
+impl Sim {
+    /// A simulation from state `y` at time zero.
+    pub fn new(vehicle: Arc<Vehicle>, road: Arc<Road>, y: Vec<f64>) -> Result<Self, SimError> {
+        let expected = vehicle.layout().len();
+        if y.len() != expected {
+            return Err(SimError::StateLength {
+                got: y.len(),
+                expected,
+            });
+        }
+        Ok(Self {
+            dy: vec![0.0; expected],
+            previous: vec![0.0; expected],
+            vehicle,
+            road,
+            y,
+            time: 0.0,
+            steps: 0,
+            relax: 0.0,
+            candidates: Candidates::default(),
+            scratch: Scratch::default(),
+            rk4: Rk4::default(),
+        })
+    }
+
+    /// The state vector (see [`super::Layout`]).
+    pub fn state(&self) -> &[f64] {
+        &self.y
+    }
+
+    /// Simulated time (s).
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// The vehicle.
+    pub fn vehicle(&self) -> &Arc<Vehicle> {
+        &self.vehicle
+    }
+
+    /// The road.
+    pub fn road(&self) -> &Arc<Road> {
+        &self.road
+    }
+
+    /// Sets the settling damping (1/s).
+    pub fn set_relax(&mut self, relax: f64) {
+        self.relax = relax;
+    }
+
+    /// Mutable access to the state, for placement and settling.
+    pub(crate) fn state_mut(&mut self) -> &mut Vec<f64> {
+        self.steps = 0; // forces a candidate refresh
+        &mut self.y
+    }
+
+    /// Advances one step of the configured scheme, holding `inputs`.
+    pub fn step(&mut self, inputs: &Inputs) -> Result<(), SimError> {
+        let integration = &self.vehicle.params().integration;
+        let h = integration.step;
+        if self.steps % integration.candidate_refresh as u64 == 0 {
+            self.candidates.refresh(&self.vehicle, &self.y, &self.road);
+        }
+        self.previous.copy_from_slice(&self.y);
+        let vehicle = &*self.vehicle;
+        let (road, candidates, scratch, relax) =
+            (&*self.road, &self.candidates, &mut self.scratch, self.relax);
+        match integration.scheme {
+            Scheme::Rk4 => self.rk4.step(
+                |_, y, dy| {
+                    vehicle.derivative(y, inputs, road, candidates, scratch, dy, relax, None)
+                },
+                self.time,
+                &mut self.y,
+                h,
+            ),
+            Scheme::Symplectic => {
+                // Semi-implicit Euler: v += h a(q, v); q += h v_new; the
+                // first-order hydraulic states by explicit Euler.
+                vehicle.derivative(
+                    &self.y,
+                    inputs,
+                    road,
+                    candidates,
+                    scratch,
+                    &mut self.dy,
+                    relax,
+                    None,
+                );
+                let nq = vehicle.layout().nq();
+                let (q, rest) = self.y.split_at_mut(nq);
+                let (v, hydraulic) = rest.split_at_mut(nq);
+                for ((v, q), a) in v.iter_mut().zip(q.iter_mut()).zip(&self.dy[nq..2 * nq]) {
+                    *v += h * a;
+                    *q += h * *v;
+                }
+                for (x, rate) in hydraulic.iter_mut().zip(&self.dy[2 * nq..]) {
+                    *x += h * rate;
+                }
+            }
+        }
+        if let Some(i) = self.y.iter().position(|x| !x.is_finite()) {
+            let value = self.y[i];
+            self.y.copy_from_slice(&self.previous);
+            return Err(SimError::NonFinite {
+                time: self.time + h,
+                coordinate: self.vehicle.layout().name(i),
+                value,
+            });
+        }
+        self.time += h;
+        self.steps += 1;
+        Ok(())
+    }
+
+    /// Evaluates the forces at the current state with `inputs`, returning
+    /// dy/dt and what the probe saw. Does not advance.
+    pub fn probe(&mut self, inputs: &Inputs) -> (Vec<f64>, Probe) {
+        self.candidates.refresh(&self.vehicle, &self.y, &self.road);
+        let mut probe = Probe::default();
+        let mut dy = vec![0.0; self.y.len()];
+        self.vehicle.derivative(
+            &self.y,
+            inputs,
+            &self.road,
+            &self.candidates,
+            &mut self.scratch,
+            &mut dy,
+            self.relax,
+            Some(&mut probe),
+        );
+        (dy, probe)
+    }
+}
