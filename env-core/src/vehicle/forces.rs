@@ -50,6 +50,9 @@ pub struct Candidates {
     pub ground_shoes: [Vec<u16>; 2],
 }
 
+/// Fraction of the settling damping applied to the hull's x.
+const ROLLING_RELAX_FRACTION: f64 = 0.15;
+
 /// Extra slack when gathering candidates (m): more than anything moves
 /// between refreshes.
 const CANDIDATE_MARGIN: f64 = 0.15;
@@ -72,8 +75,9 @@ pub struct Probe {
     pub ground_force: [V2; 2],
     /// Per side: torque the track puts on the sprocket (N m).
     pub sprocket_torque: [f64; 2],
-    /// Per side: the cylinder's extension rate dL1/dt (m/s).
-    pub cylinder_velocity: [f64; 2],
+    /// Energy stored in the penalty contacts, ½ k δ² summed over wheels,
+    /// teeth and ground (J).
+    pub contact_energy: f64,
 }
 
 /// Scratch space, rebuilt on demand; never part of the state.
@@ -86,9 +90,9 @@ pub struct Scratch {
 
 /// The hull's pose as seen in one side's plane.
 #[derive(Debug, Clone, Copy)]
-struct HullFrame {
+pub(super) struct HullFrame {
     /// Centre of mass projected into the plane (m).
-    origin: V2,
+    pub(super) origin: V2,
     /// Its velocity (m/s).
     velocity: V2,
     cos: f64,
@@ -100,7 +104,7 @@ struct HullFrame {
 }
 
 impl HullFrame {
-    fn new(vehicle: &Vehicle, q: &[f64], v: &[f64], side: Side) -> Self {
+    pub(super) fn new(vehicle: &Vehicle, q: &[f64], v: &[f64], side: Side) -> Self {
         let half_gauge = 0.5 * vehicle.params().hull.gauge * side_sign(side);
         let (roll_sin, roll_cos) = q[HULL_ROLL].sin_cos();
         let (sin, cos) = q[HULL_PITCH].sin_cos();
@@ -114,7 +118,7 @@ impl HullFrame {
         }
     }
     /// A hull-frame vector turned into the world.
-    fn rotate(&self, b: V2) -> V2 {
+    pub(super) fn rotate(&self, b: V2) -> V2 {
         V2::new(
             self.cos * b.x - self.sin * b.y,
             self.sin * b.x + self.cos * b.y,
@@ -241,6 +245,10 @@ impl Vehicle {
             dy[i] = v[i];
             dy[nq + i] = (force[i] - relax * self.mass[i] * v[i]) * self.inverse_mass[i];
         }
+        // The rolling mode (hull forward, chain circulating) has only the
+        // weak cogging stiffness of the chain round its wheels: damp it about
+        // critically rather than heavily, or settling crawls.
+        dy[nq + HULL_X] += (1.0 - ROLLING_RELAX_FRACTION) * relax * v[HULL_X];
     }
 }
 
@@ -360,6 +368,7 @@ impl Vehicle {
             }
             if let Some(pr) = probe.as_deref_mut() {
                 pr.wheel_force[s][k] += magnitude;
+                pr.contact_energy += 0.5 * c.wheel_stiffness * gap * gap;
             }
         }
 
@@ -615,8 +624,10 @@ impl Vehicle {
             let offset = turn - gap_angle * (turn / gap_angle).round();
             let s_arc = dist * offset;
             let (mut f_s, mut f_rho) = (0.0, 0.0);
+            let mut stored = 0.0;
             if rho < 0.0 {
                 f_rho += (-c.tooth_stiffness * rho - self.tooth_damping * v_rho).max(0.0);
+                stored += 0.5 * c.tooth_stiffness * rho * rho;
             }
             let above = if rho > 0.0 { 1.0 } else { 0.0 };
             let depth = (s_arc.abs() - above * rho * flank_tan) * flank_cos;
@@ -626,6 +637,10 @@ impl Vehicle {
                 let magnitude = (c.tooth_stiffness * depth + self.tooth_damping * closing).max(0.0);
                 f_s -= magnitude * sign * flank_cos;
                 f_rho += magnitude * above * flank_sin;
+                stored += 0.5 * c.tooth_stiffness * depth * depth;
+            }
+            if let Some(pr) = probe.as_deref_mut() {
+                pr.contact_energy += stored;
             }
             let f = f_s * tangential + f_rho * radial;
             push_body(force, [sx + i, sz + i, sa + i], ri, 0.5 * f);
@@ -642,7 +657,8 @@ impl Vehicle {
 
     /// Shoe ground faces on the road: two penalty points a shoe, normal to
     /// the local road slope, with Coulomb friction regularised linearly over
-    /// `friction_regularisation` of sliding speed.
+    /// `friction_regularisation` of sliding speed (widened where the slope
+    /// would pass `friction_max_slope`).
     #[allow(clippy::too_many_arguments)]
     fn ground_forces(
         &self,
@@ -683,11 +699,16 @@ impl Vehicle {
                 let closing = -point_velocity.dot(&normal);
                 let f_n =
                     (c.ground_stiffness * below / norm + self.ground_damping * closing).max(0.0);
-                let slip = point_velocity.dot(&tangent) / c.friction_regularisation;
-                let f_t = -c.friction * f_n * slip.clamp(-1.0, 1.0);
+                let coulomb = c.friction * f_n;
+                let regularisation = c.friction_regularisation.max(coulomb / c.friction_max_slope);
+                let slip = point_velocity.dot(&tangent) / regularisation;
+                let f_t = -coulomb * slip.clamp(-1.0, 1.0);
                 let f = f_n * normal + f_t * tangent;
                 push_body(force, [sx + i, sz + i, sa + i], r, f);
                 total += f;
+                if let Some(pr) = probe.as_deref_mut() {
+                    pr.contact_energy += 0.5 * c.ground_stiffness * (below / norm).powi(2);
+                }
             }
         }
         if let Some(pr) = probe.as_deref_mut() {

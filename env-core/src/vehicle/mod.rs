@@ -18,11 +18,15 @@
 pub mod layout;
 pub mod params;
 
+mod energy;
 mod forces;
+pub mod measure;
 mod placement;
+pub mod settle;
 mod sim;
 
-pub use forces::{Candidates, Inputs, Probe};
+pub use energy::Energy;
+pub use forces::{Candidates, Inputs, Probe, Scratch};
 pub use layout::Layout;
 pub use placement::design_state;
 pub use sim::{Sim, SimError};
@@ -105,6 +109,9 @@ pub struct Vehicle {
     pub tooth_damping: f64,
     /// Ground contact damping per point (N s/m).
     pub ground_damping: f64,
+    /// L0, the envelope perimeter of the design position (m): the
+    /// controllers' target. Measured from the geometry, as vehicle.md asks.
+    pub l0: f64,
     /// 1 / mass (or 1 / inertia) of every coordinate of q.
     pub inverse_mass: Vec<f64>,
     /// Mass (or inertia) of every coordinate of q.
@@ -172,6 +179,22 @@ impl Vehicle {
         }
         let inverse_mass = mass.iter().map(|m| 1.0 / m).collect();
         let critical = |k: f64, m: f64, zeta: f64| 2.0 * zeta * (k * m).sqrt();
+        let l0 = g
+            .envelope(t, &g.design_road_wheels(), t.theta0)
+            .map_err(|e| error::out_of_range("running_gear", f64::NAN, format!("no envelope in the design position: {e}")))?
+            .length;
+        let teeth = g.sprocket_teeth as f64;
+        let seated = p.track.pitch / (2.0 * (std::f64::consts::PI / teeth).sin());
+        if (seated / g.sprocket_radius - 1.0).abs() > 0.02 {
+            return Err(error::out_of_range(
+                "running_gear.sprocket_radius",
+                g.sprocket_radius,
+                format!(
+                    "pins of pitch {} m seat on {teeth} teeth at radius {seated:.4} m; the pitch radius must match within 2 %",
+                    p.track.pitch
+                ),
+            ));
+        }
         Ok(Self {
             road_arm,
             arm_pivots,
@@ -196,6 +219,7 @@ impl Vehicle {
                 0.5 * p.track.shoe_mass,
                 p.contact.ground_damping_ratio,
             ),
+            l0,
             inverse_mass,
             mass,
             layout,

@@ -194,6 +194,17 @@ pub struct ContactParams {
     /// Sliding speed over which friction is regularised: it grows linearly to
     /// its Coulomb value at this speed (m/s). vehicle.md: 0.05.
     pub friction_regularisation: f64,
+    /// Ceiling on friction's slope at zero slip, μ F_n / regularisation, per
+    /// point (N s/m). Under a heavily loaded point the regularisation widens
+    /// so the slope stays below this. Chosen here: 1e5 keeps that stiff
+    /// viscous term resolved by the explicit schemes at the 1e-4 s step
+    /// (h · slope / m ≈ 0.6 for a shoe's ground point); without it
+    /// semi-implicit Euler sustains a 700 Hz rocking of loaded shoes. It acts
+    /// from about 6 kN a point, a sixth of a road wheel's static load.
+    pub friction_max_slope: f64,
+    /// Guide-horn height: a wheel lifted off the track by more than this is
+    /// no longer held on it sideways, and the track counts as derailed (m).
+    pub derail_gap: f64,
 }
 
 impl Default for ContactParams {
@@ -209,6 +220,8 @@ impl Default for ContactParams {
             ground_point_offset: 0.075,
             friction: 0.8,
             friction_regularisation: 0.05,
+            friction_max_slope: 1e5,
+            derail_gap: 0.08,
         }
     }
 }

@@ -78,7 +78,9 @@ pub fn points_along(env: &Envelope, circles: &[Circle], count: usize) -> Vec<V2>
 
 /// The loop of the chain's pin line in the design position (hull frame at
 /// the design side-frame coordinates): wheels and rollers grown by e, the
-/// sprocket at its pitch radius, where the pins seat.
+/// sprocket at its pitch radius, where the pins seat. (Shoes wrapped round a
+/// wheel are chords and start slightly pressed into it; settling relaxes
+/// that.)
 pub fn pin_loop(vehicle: &Vehicle) -> Result<(Envelope, Vec<Circle>), EnvelopeError> {
     let p = vehicle.params();
     let gear = &p.running_gear;

@@ -1,0 +1,326 @@
+//! Settled starts and the static solve.
+//!
+//! [`settled`] lets the design-position vehicle come to rest on flat ground
+//! with the tensioner holding θ0, and caches the result per parameter set.
+//! [`place`] puts a settled vehicle anywhere on a road. [`tune`] is the static
+//! solve of vehicle.md that fixes the *tune* values (torsion-bar preloads and
+//! the running offset e) so that the rest state meets the design targets.
+
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex, OnceLock};
+
+use serde::Serialize;
+use thiserror::Error;
+
+use super::layout::{HULL_PITCH, HULL_X, HULL_Z};
+use super::measure::Measurements;
+use super::{Inputs, SIDES, Sim, SimError, Vehicle};
+use crate::envelope::EnvelopeError;
+use crate::hydraulics::Valve;
+use crate::params::VehicleParams;
+use crate::road::{self, Road};
+
+/// Why a vehicle could not be settled.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum SettleError {
+    #[error("cannot lay the chain round the wheels: {0}")]
+    Envelope(#[from] EnvelopeError),
+    #[error("settling failed: {0}")]
+    Sim(#[from] SimError),
+    #[error("invalid parameters: {0}")]
+    Param(#[from] crate::ParamError),
+    #[error("the settled-state cache was poisoned by a panic in another thread")]
+    CachePoisoned,
+    #[error("the vehicle did not come to rest within {seconds} s (fastest coordinate still at {speed:.3e})")]
+    NotAtRest { seconds: f64, speed: f64 },
+    #[error(
+        "the chain is {by:.4} m {what} for the wheels: {shoes} shoes of pitch {pitch} m make {chain:.4} m, \
+         the pin-line loop round the wheels is {pin_loop:.4} m"
+    )]
+    ChainLength {
+        what: &'static str,
+        by: f64,
+        shoes: usize,
+        pitch: f64,
+        chain: f64,
+        pin_loop: f64,
+    },
+}
+
+/// Outer iterations of the static solve before it reports what it has.
+const MAX_TUNE_ITERATIONS: usize = 12;
+/// Mass-proportional damping while settling (1/s): about critical for the
+/// hull's 1.7 Hz bounce.
+const RELAX: f64 = 20.0;
+/// Settling is done when no coordinate moves faster than this (m/s or rad/s).
+const REST_SPEED: f64 = 1e-5;
+/// Settling gives up after this much simulated time (s).
+const MAX_SETTLE: f64 = 15.0;
+/// Idler-holding servo gain while settling (m of spool per rad of error).
+const HOLD_GAIN: f64 = 5e-3;
+/// Sprocket brake while settling: stiffness (N m/rad) and damping (N m s/rad).
+const BRAKE_STIFFNESS: f64 = 1e6;
+const BRAKE_DAMPING: f64 = 2e4;
+/// The chain may be stretched by at most this fraction onto the wheels.
+const MAX_STRETCH: f64 = 0.02;
+
+/// Checks the chain fits the pin-line loop: not shorter than the loop by
+/// more than [`MAX_STRETCH`], not longer at all.
+fn check_chain(vehicle: &Vehicle) -> Result<(), SettleError> {
+    let p = vehicle.params();
+    let (pin_loop, _) = super::placement::pin_loop(vehicle)?;
+    let chain = p.track.shoes as f64 * p.track.pitch;
+    let base = SettleError::ChainLength {
+        what: "",
+        by: 0.0,
+        shoes: p.track.shoes,
+        pitch: p.track.pitch,
+        chain,
+        pin_loop: pin_loop.length,
+    };
+    let with = |what, by| match base.clone() {
+        SettleError::ChainLength { shoes, pitch, chain, pin_loop, .. } => SettleError::ChainLength {
+            what,
+            by,
+            shoes,
+            pitch,
+            chain,
+            pin_loop,
+        },
+        other => other,
+    };
+    if chain > pin_loop.length {
+        return Err(with("too long", chain - pin_loop.length));
+    }
+    if pin_loop.length > chain * (1.0 + MAX_STRETCH) {
+        return Err(with("too short", pin_loop.length - chain));
+    }
+    Ok(())
+}
+
+/// Settles `vehicle` on flat ground from its design position, the tensioner
+/// servoed to θ0 and no drive, with the hull's centre of mass at x = 0.
+pub fn settle_flat(vehicle: &Arc<Vehicle>) -> Result<Vec<f64>, SettleError> {
+    check_chain(vehicle)?;
+    let p = vehicle.params();
+    // vehicle.md's estimate of the pressure at 30 kN pretension; the servo
+    // finds the real one.
+    let y = super::design_state(vehicle, 0.0, 12.6e6)?;
+    let road = Arc::new(road::flat(1000.0)?);
+    let mut sim = Sim::new(vehicle.clone(), road, y)?;
+    sim.set_relax(RELAX);
+    let layout = vehicle.layout();
+    let nq = layout.nq();
+    let h = p.integration.step;
+    let check_every = (0.05 / h).ceil() as usize;
+    let mut inputs = Inputs::default();
+    let brake_at = SIDES.map(|side| sim.state()[layout.sprocket(side)]);
+    for step in 0.. {
+        for (s, side) in SIDES.into_iter().enumerate() {
+            let y = sim.state();
+            let theta = y[layout.idler(side)[2]] - y[HULL_PITCH];
+            let pressure = y[layout.load_pressure(side)];
+            inputs.valve[s] = Valve::Open {
+                spool_command: p.hydraulics.holding_spool(pressure) + HOLD_GAIN * (theta - p.tensioner.theta0),
+            };
+            // The brake: without it the vehicle rolls, slowly, towards the
+            // bottom of the chain's cogging (its energy varies with the
+            // chain's phase round the wheels), resisted only by friction.
+            let spin = layout.sprocket(side);
+            let slip_rate = y[nq + spin] - y[nq + HULL_PITCH];
+            inputs.drive_torque[s] = BRAKE_STIFFNESS * (y[spin] - brake_at[s]) + BRAKE_DAMPING * slip_rate;
+        }
+        sim.step(&inputs)?;
+        if step % check_every == 0 && sim.time() > 0.5 {
+            let speed = sim.state()[nq..2 * nq].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            if speed < REST_SPEED {
+                break;
+            }
+            if std::env::var("TG_DEBUG").is_ok() {
+                let v = &sim.state()[nq..2 * nq];
+                let (i, m) = v.iter().enumerate().fold((0, 0.0f64), |(bi, bm), (i, x)| if x.abs() > bm { (i, x.abs()) } else { (bi, bm) });
+                let sp = v[layout.sprocket(crate::Side::Left)];
+                let [_, _, ia] = layout.idler(crate::Side::Left);
+                let [sx, _, _] = layout.shoes(crate::Side::Left);
+                eprintln!("t={:.2} max {} {m:.3e} hull vx {:.2e} sprocket {:.2e} idler {:.2e} shoe0 vx {:.2e}", sim.time(), layout.name(i), v[0], sp, v[ia], v[sx]);
+            }
+            if sim.time() > MAX_SETTLE {
+                return Err(SettleError::NotAtRest {
+                    seconds: MAX_SETTLE,
+                    speed,
+                });
+            }
+        }
+    }
+    let mut y = sim.state().to_vec();
+    y[nq..2 * nq].iter_mut().for_each(|v| *v = 0.0);
+    for side in SIDES {
+        y[layout.spool(side)] = 0.0;
+    }
+    Ok(y)
+}
+
+/// The settled state for `params`, computed once per parameter set and
+/// cached for the life of the process.
+pub fn settled(vehicle: &Arc<Vehicle>) -> Result<Arc<Vec<f64>>, SettleError> {
+    static CACHE: OnceLock<Mutex<HashMap<String, Arc<Vec<f64>>>>> = OnceLock::new();
+    let key = serde_json::to_string(vehicle.params()).unwrap_or_default();
+    let cache = CACHE.get_or_init(Default::default);
+    if let Some(hit) = cache.lock().map_err(|_| SettleError::CachePoisoned)?.get(&key) {
+        return Ok(hit.clone());
+    }
+    let state = Arc::new(settle_flat(vehicle)?);
+    cache.lock().map_err(|_| SettleError::CachePoisoned)?.insert(key, state.clone());
+    Ok(state)
+}
+
+/// The settled state moved so that the hull's centre of mass is at world
+/// `x` on `road`. Where the road under the vehicle is flat (within 1 mm,
+/// as on the lead-in of every scenario), this is exact; elsewhere the
+/// vehicle is let settle again on the road itself, with relaxation damping
+/// and the tensioner locked, before the run begins.
+pub fn place(vehicle: &Arc<Vehicle>, road: &Arc<Road>, x: f64) -> Result<Vec<f64>, SettleError> {
+    let base = settled(vehicle)?;
+    let layout = vehicle.layout();
+    let mut y = base.to_vec();
+    let dx = x - base[HULL_X];
+    y[HULL_X] += dx;
+    for side in SIDES {
+        let [sx, _, _] = layout.shoes(side);
+        for i in 0..layout.shoes {
+            y[sx + i] += dx;
+        }
+        let [ax, _, _] = layout.arms(side);
+        for k in 0..crate::running_gear::ROAD_WHEELS {
+            y[ax + k] += dx;
+        }
+        y[layout.idler(side)[0]] += dx;
+    }
+    let reach = 4.0; // m either side of the centre of mass: past both ends of the track
+    let mut uneven = 0.0f64;
+    for side in SIDES {
+        let profile = road.side(side);
+        for k in 0..=80 {
+            let at = x - reach + 2.0 * reach * k as f64 / 80.0;
+            uneven = uneven.max(profile.height(at).abs());
+        }
+    }
+    if uneven <= 1e-3 {
+        return Ok(y);
+    }
+    // Lift the vehicle by the highest point under it, then let it settle.
+    let lift = (0..=80)
+        .flat_map(|k| SIDES.map(|side| road.side(side).height(x - reach + 2.0 * reach * k as f64 / 80.0)))
+        .fold(f64::NEG_INFINITY, f64::max)
+        .max(0.0);
+    lift_all(vehicle, &mut y, lift + 0.01);
+    let mut sim = Sim::new(vehicle.clone(), road.clone(), y)?;
+    sim.set_relax(RELAX);
+    let nq = layout.nq();
+    let inputs = Inputs::default();
+    let steps = (2.0 / vehicle.params().integration.step) as usize;
+    for _ in 0..steps {
+        sim.step(&inputs)?;
+    }
+    let mut y = sim.state().to_vec();
+    y[nq..2 * nq].iter_mut().for_each(|v| *v = 0.0);
+    Ok(y)
+}
+
+/// Raises every body by `dz` (m).
+fn lift_all(vehicle: &Vehicle, y: &mut [f64], dz: f64) {
+    let layout = vehicle.layout();
+    y[HULL_Z] += dz;
+    for side in SIDES {
+        let [_, sz, _] = layout.shoes(side);
+        for i in 0..layout.shoes {
+            y[sz + i] += dz;
+        }
+        let [_, az, _] = layout.arms(side);
+        for k in 0..crate::running_gear::ROAD_WHEELS {
+            y[az + k] += dz;
+        }
+        y[layout.idler(side)[1]] += dz;
+    }
+}
+
+/// What the static solve found.
+#[derive(Debug, Clone, Serialize)]
+pub struct TuneReport {
+    /// e, the running offset that gives the target pretension (m).
+    pub running_offset: f64,
+    /// Torsion-bar preloads that hold the arms at their design angles (N m).
+    pub torsion_preload: [f64; 6],
+    /// Load pressure at rest (Pa).
+    pub load_pressure: f64,
+    /// Spool opening that holds it against leakage (m).
+    pub holding_spool: f64,
+    /// Mean of the five upper-span tensions at rest, left side (N).
+    pub upper_tension: f64,
+    /// Total ground force (N) and the vehicle's weight (N).
+    pub ground_force: f64,
+    pub weight: f64,
+    /// Largest arm-angle error from design (rad).
+    pub worst_arm_error: f64,
+    /// L at rest and L0 (m).
+    pub envelope_length: f64,
+    pub l0: f64,
+    /// Outer iterations used.
+    pub iterations: usize,
+}
+
+/// Measures a settled state.
+pub fn measure_state(vehicle: &Arc<Vehicle>, y: &[f64]) -> Result<Measurements, SettleError> {
+    let road = Arc::new(road::flat(1000.0)?);
+    let mut sim = Sim::new(vehicle.clone(), road, y.to_vec())?;
+    let (dy, probe) = sim.probe(&Inputs::default());
+    Ok(vehicle.measure(y, &dy, &probe))
+}
+
+/// The static solve: adjusts the torsion-bar preloads (arms at their design
+/// angles) and e (upper-span tension at `pretension` N) until both hold,
+/// starting from `params`. Returns the tuned parameters and the report.
+pub fn tune(mut params: VehicleParams, pretension: f64) -> Result<(VehicleParams, TuneReport), SettleError> {
+    let stiffness = params.suspension.torsion_stiffness;
+    let mut iteration = 0;
+    loop {
+        iteration += 1;
+        let vehicle = Arc::new(Vehicle::new(params.clone())?);
+        let y = settle_flat(&vehicle)?;
+        let m = measure_state(&vehicle, &y)?;
+        let left = &m.sides[0];
+        let tension = left.span_tensions.iter().sum::<f64>() / left.span_tensions.len() as f64;
+        let worst = left.arm_angles.iter().fold(0.0f64, |w, a| w.max(a.abs()));
+        if std::env::var("TG_DEBUG").is_ok() {
+            eprintln!("tune {iteration}: e {:.5} T {tension:.0} arms {:?} L {:.5}", params.track.running_offset, left.arm_angles.map(|a| (a.to_degrees() * 1000.0).round() / 1000.0), left.envelope_length);
+        }
+        let done = worst < 2e-4 && (tension - pretension).abs() < 0.005 * pretension;
+        if done || iteration == MAX_TUNE_ITERATIONS {
+            let pressure = left.load_pressure;
+            let report = TuneReport {
+                running_offset: params.track.running_offset,
+                torsion_preload: params.suspension.torsion_preload,
+                load_pressure: pressure,
+                holding_spool: params.hydraulics.holding_spool(pressure),
+                upper_tension: tension,
+                ground_force: m.sides.iter().map(|s| s.ground_force[1]).sum(),
+                weight: vehicle.total_mass() * params.hull.gravity,
+                worst_arm_error: worst,
+                envelope_length: left.envelope_length,
+                l0: vehicle.l0,
+                iterations: iteration,
+            };
+            return Ok((params, report));
+        }
+        // Arm angles are positive with the wheel down: a sagging arm (wheel
+        // pushed up, negative angle) needs more preload.
+        for (preload, angle) in params.suspension.torsion_preload.iter_mut().zip(left.arm_angles) {
+            *preload -= stiffness * angle;
+        }
+        // Tension rises with e by about k_bushing · 2π / shoes per metre.
+        let slope = params.track.bushing_stiffness * std::f64::consts::TAU / params.track.shoes as f64;
+        params.track.running_offset += (pretension - tension) / slope;
+    }
+}
+
