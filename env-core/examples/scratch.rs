@@ -1,14 +1,27 @@
-use env_core::vehicle::settle;
+use env_core::scenario::ScenarioSpec;
+use env_core::vehicle::run::Run;
 use env_core::*;
 fn main() {
-    let t0 = std::time::Instant::now();
     let mut p = VehicleParams::default();
-    if let Ok(v) = std::env::var("VREG") { p.contact.friction_regularisation = v.parse().unwrap(); }
-    if let Ok(v) = std::env::var("MU") { p.contact.friction = v.parse().unwrap(); }
-    if std::env::var("RK4").is_ok() { p.integration.scheme = env_core::vehicle::params::Scheme::Rk4; }
-    if let Ok(v) = std::env::var("H") { p.integration.step = v.parse().unwrap(); }
-    let (p, r) = settle::tune(p, 30e3).unwrap();
-    println!("{}", serde_json::to_string_pretty(&r).unwrap());
-    println!("preload {:?} e {}", p.suspension.torsion_preload, p.track.running_offset);
-    println!("wall {:?}", t0.elapsed());
+    if let Ok(v) = std::env::var("CD") {
+        p.hydraulics.relief_coeff = p.hydraulics.relief_coeff;
+        let _ = v;
+    }
+    let spec = ScenarioSpec::Flat {
+        speed_kmh: std::env::var("KMH")
+            .map(|v| v.parse().unwrap())
+            .unwrap_or(20.0),
+        duration: 6.0,
+    };
+    let mut run = Run::new(p, &spec).unwrap();
+    let l = run.sim().vehicle().layout();
+    let mut out = String::new();
+    while !run.finished() {
+        run.step().unwrap();
+        let y = run.sim().state();
+        if run.sim().time() > 4.0 {
+            out += &format!("{}\n", y[l.load_pressure(Side::Left)]);
+        }
+    }
+    std::fs::write("/tmp/pl.txt", out).unwrap();
 }

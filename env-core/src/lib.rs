@@ -23,6 +23,7 @@ pub mod params;
 pub mod render;
 pub mod road;
 pub mod running_gear;
+pub mod scenario;
 pub mod tensioner;
 pub mod vehicle;
 

@@ -172,6 +172,12 @@ pub struct Iso8608 {
     /// h_right = ρ h_left + sqrt(1 − ρ²) h_independent. 0 (default) makes them
     /// independent, 1 identical; either way each side has the class's PSD.
     pub correlation: f64,
+    /// Flat road before the rough section (m): the table covers
+    /// `[0, lead_in + length]` and the rough section starts at `lead_in`.
+    pub lead_in: f64,
+    /// Length over which the roughness fades in with a raised-cosine ramp
+    /// from the start of the rough section (m), so the vehicle meets no step.
+    pub fade_in: f64,
 }
 
 impl Default for Iso8608 {
@@ -184,6 +190,8 @@ impl Default for Iso8608 {
             n_max: 2.83,
             bands: None,
             correlation: 0.0,
+            lead_in: 0.0,
+            fade_in: 0.0,
         }
     }
 }
@@ -226,6 +234,15 @@ impl Iso8608 {
                 "need at least one band",
             ));
         }
+        error::non_negative("iso8608.lead_in", self.lead_in)?;
+        error::non_negative("iso8608.fade_in", self.fade_in)?;
+        if self.fade_in > self.length {
+            return Err(error::out_of_range(
+                "iso8608.fade_in",
+                self.fade_in,
+                format!("must not exceed the length {} m", self.length),
+            ));
+        }
         error::finite("iso8608.correlation", self.correlation)?;
         if !(0.0..=1.0).contains(&self.correlation) {
             return Err(error::out_of_range(
@@ -253,6 +270,22 @@ impl Iso8608 {
     /// aims at.
     pub fn band_variance(&self) -> f64 {
         self.class.psd_at_n0() * ISO_N0 * ISO_N0 * (1.0 / self.n_min - 1.0 / self.n_max)
+    }
+
+    /// Puts the flat lead-in before `rough` (sampled from its own x = 0) and
+    /// fades it in.
+    fn with_lead_in(&self, rough: Vec<f64>) -> Vec<f64> {
+        let lead = (self.lead_in / self.dx).round() as usize;
+        let mut heights = vec![0.0; lead];
+        heights.extend(rough.iter().enumerate().map(|(i, h)| {
+            let x = i as f64 * self.dx;
+            if x < self.fade_in {
+                h * 0.5 * (1.0 - (std::f64::consts::PI * x / self.fade_in).cos())
+            } else {
+                *h
+            }
+        }));
+        heights
     }
 
     /// Builds the road; the same seed gives the same road.
@@ -288,8 +321,8 @@ impl Iso8608 {
                 .collect()
         };
         Ok(Road {
-            left: Profile::new(self.dx, left),
-            right: Profile::new(self.dx, right),
+            left: Profile::new(self.dx, self.with_lead_in(left)),
+            right: Profile::new(self.dx, self.with_lead_in(right)),
         })
     }
 }

@@ -4,6 +4,9 @@ use clap::{Parser, Subcommand};
 
 mod envelope;
 mod road;
+mod run;
+mod scenario_args;
+mod static_solve;
 
 /// Command-line tools over the tensiongym model (SI units throughout).
 #[derive(Parser)]
@@ -21,6 +24,12 @@ enum Command {
     /// Write a road profile as CSV: x,h_left,h_right in metres.
     #[command(allow_negative_numbers = true)]
     Road(road::Args),
+    /// Drive a scenario with the multibody vehicle and log it (CSV, one row per 0.01 s).
+    #[command(allow_negative_numbers = true)]
+    Run(run::Args),
+    /// The static solve: tune preloads and e so the vehicle rests at its design targets.
+    #[command(name = "static", allow_negative_numbers = true)]
+    Static(static_solve::Args),
 }
 
 /// Runs the parsed command.
@@ -28,5 +37,21 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Envelope(args) => envelope::run(args),
         Command::Road(args) => road::run(args),
+        Command::Static(args) => static_solve::run(args),
+        Command::Run(args) => run::run(args),
+    }
+}
+
+/// Loads vehicle parameters from a TOML file, or the reference vehicle.
+fn load_params(path: Option<&std::path::Path>) -> anyhow::Result<env_core::VehicleParams> {
+    use anyhow::Context;
+    match path {
+        None => Ok(env_core::VehicleParams::default()),
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read {}", path.display()))?;
+            env_core::VehicleParams::from_toml(&text)
+                .with_context(|| format!("in {}", path.display()))
+        }
     }
 }

@@ -56,7 +56,16 @@ impl Vehicle {
         // Contact springs: the force kernels sum their ½ k δ² as they go.
         let mut probe = Probe::default();
         let mut dy = vec![0.0; y.len()];
-        self.derivative(y, &Inputs::default(), road, candidates, &mut Scratch::default(), &mut dy, 0.0, Some(&mut probe));
+        self.derivative(
+            y,
+            &Inputs::default(),
+            road,
+            candidates,
+            &mut Scratch::default(),
+            &mut dy,
+            0.0,
+            Some(&mut probe),
+        );
         e.contacts = probe.contact_energy;
         let tr = &p.track;
         let half_pitch = 0.5 * tr.pitch;
@@ -66,8 +75,10 @@ impl Vehicle {
             for i in 0..n {
                 e.gravity += self.mass[sz + i] * g * q[sz + i];
                 let j = (i + 1) % n;
-                let front = V2::new(q[sx + i], q[sz + i]) + half_pitch * V2::new(q[sa + i].cos(), q[sa + i].sin());
-                let rear = V2::new(q[sx + j], q[sz + j]) - half_pitch * V2::new(q[sa + j].cos(), q[sa + j].sin());
+                let front = V2::new(q[sx + i], q[sz + i])
+                    + half_pitch * V2::new(q[sa + i].cos(), q[sa + i].sin());
+                let rear = V2::new(q[sx + j], q[sz + j])
+                    - half_pitch * V2::new(q[sa + j].cos(), q[sa + j].sin());
                 e.bushings += 0.5 * tr.bushing_stiffness * (rear - front).norm_squared();
                 let turn = if j == 0 { TAU } else { 0.0 };
                 let rel = q[sa + j] + turn - q[sa + i];
@@ -82,24 +93,35 @@ impl Vehicle {
             let sus = &p.suspension;
             for k in 0..ROAD_WHEELS {
                 let dir = V2::new(q[aa + k].cos(), q[aa + k].sin());
-                e.suspension += pin(V2::new(q[ax + k], q[az + k]), -self.road_arm.pivot_to_cm * dir, self.arm_pivots[k]);
+                e.suspension += pin(
+                    V2::new(q[ax + k], q[az + k]),
+                    -self.road_arm.pivot_to_cm * dir,
+                    self.arm_pivots[k],
+                );
                 e.gravity += self.mass[az + k] * g * q[az + k];
                 let rel = q[aa + k] - q[HULL_PITCH] - self.arm_design_angle;
-                e.suspension += 0.5 * sus.torsion_stiffness * rel * rel - sus.torsion_preload[k] * rel;
-                let travel = self.road_arm.length * ((q[aa + k] - q[HULL_PITCH]).sin() - self.arm_design_angle.sin());
+                e.suspension +=
+                    0.5 * sus.torsion_stiffness * rel * rel - sus.torsion_preload[k] * rel;
+                let travel = self.road_arm.length
+                    * ((q[aa + k] - q[HULL_PITCH]).sin() - self.arm_design_angle.sin());
                 let over = (travel.abs() - sus.stop_travel).max(0.0);
                 e.suspension += 0.5 * sus.stop_stiffness * over * over;
             }
             let [ix, iz, ia] = layout.idler(side);
             e.gravity += self.mass[iz] * g * q[iz];
             let dir = V2::new(q[ia].cos(), q[ia].sin());
-            e.suspension += pin(V2::new(q[ix], q[iz]), -self.idler_arm.pivot_to_cm * dir, self.idler_pivot);
+            e.suspension += pin(
+                V2::new(q[ix], q[iz]),
+                -self.idler_arm.pivot_to_cm * dir,
+                self.idler_pivot,
+            );
             let theta = q[ia] - q[HULL_PITCH];
             let (lo, hi) = p.tensioner.theta_range();
             let over = (theta - hi).max(0.0) + (theta - lo).min(0.0);
             e.suspension += 0.5 * p.idler_arm.stop_stiffness * over * over;
             let pressure = y[layout.load_pressure(side)];
-            e.oil += p.hydraulics.oil_volume / (8.0 * p.hydraulics.bulk_modulus) * pressure * pressure;
+            e.oil +=
+                p.hydraulics.oil_volume / (8.0 * p.hydraulics.bulk_modulus) * pressure * pressure;
         }
         e
     }

@@ -700,7 +700,9 @@ impl Vehicle {
                 let f_n =
                     (c.ground_stiffness * below / norm + self.ground_damping * closing).max(0.0);
                 let coulomb = c.friction * f_n;
-                let regularisation = c.friction_regularisation.max(coulomb / c.friction_max_slope);
+                let regularisation = c
+                    .friction_regularisation
+                    .max(coulomb / c.friction_max_slope);
                 let slip = point_velocity.dot(&tangent) / regularisation;
                 let f_t = -coulomb * slip.clamp(-1.0, 1.0);
                 let f = f_n * normal + f_t * tangent;

@@ -50,9 +50,11 @@ pub struct SideMeasurements {
     pub arm_angles: [f64; ROAD_WHEELS],
     /// Their rates (rad/s).
     pub arm_rates: [f64; ROAD_WHEELS],
-    /// Tension of the five upper spans, sprocket | roller 1 | … | idler (N).
+    /// Tension of the five upper spans, sprocket | roller 1 | … | idler: the
+    /// mean chain-wise bushing force over the joints in the middle 60 % of
+    /// each span (N).
     pub span_tensions: [f64; UPPER_SPANS],
-    /// Tension of the lower run between road wheels 3 and 4 (N).
+    /// Tension of the lower run between road wheels 3 and 4, likewise (N).
     pub lower_tension: f64,
     /// Chain length: the sum of the distances between successive pins (m).
     pub chain_length: f64,
@@ -126,7 +128,8 @@ impl Vehicle {
         let origin = V2::new(q[HULL_X], q[HULL_Z] + half_gauge * q[HULL_ROLL].sin());
         let (s, c) = q[HULL_PITCH].sin_cos();
         let r = point - origin;
-        V2::new(c * r.x + s * r.y, -s * r.x + c * r.y) + V2::new(p.hull.centre_of_mass[0], p.hull.centre_of_mass[1])
+        V2::new(c * r.x + s * r.y, -s * r.x + c * r.y)
+            + V2::new(p.hull.centre_of_mass[0], p.hull.centre_of_mass[1])
     }
 
     fn measure_side(&self, side: Side, y: &[f64], probe: &Probe) -> SideMeasurements {
@@ -156,7 +159,10 @@ impl Vehicle {
             .running_gear
             .envelope(t, &wheels, theta)
             .map_or(f64::NAN, |e| e.length);
-        let theta_ref = p.running_gear.theta_ref(t, &wheels, self.l0).unwrap_or(f64::NAN);
+        let theta_ref = p
+            .running_gear
+            .theta_ref(t, &wheels, self.l0)
+            .unwrap_or(f64::NAN);
 
         // Pins (joint midpoints) in the hull frame, and the tension along the
         // chain at each.
@@ -166,35 +172,52 @@ impl Vehicle {
         let joints: Vec<V2> = (0..n)
             .map(|i| {
                 let j = (i + 1) % n;
-                let front = V2::new(q[sx + i], q[sz + i]) + half_pitch * V2::new(q[sa + i].cos(), q[sa + i].sin());
-                let rear = V2::new(q[sx + j], q[sz + j]) - half_pitch * V2::new(q[sa + j].cos(), q[sa + j].sin());
+                let front = V2::new(q[sx + i], q[sz + i])
+                    + half_pitch * V2::new(q[sa + i].cos(), q[sa + i].sin());
+                let rear = V2::new(q[sx + j], q[sz + j])
+                    - half_pitch * V2::new(q[sa + j].cos(), q[sa + j].sin());
                 self.to_design_frame(q, side, 0.5 * (front + rear))
             })
             .collect();
-        let chain_length = (0..n).map(|i| (joints[(i + 1) % n] - joints[i]).norm()).sum();
+        let chain_length = (0..n)
+            .map(|i| (joints[(i + 1) % n] - joints[i]).norm())
+            .sum();
         let tension = |i: usize| {
             let along = (joints[(i + 1) % n] - joints[(i + n - 1) % n]).normalize();
-            probe.bushing_force[s].get(i).map_or(f64::NAN, |f| f.dot(&along))
+            probe.bushing_force[s]
+                .get(i)
+                .map_or(f64::NAN, |f| f.dot(&along))
         };
-        // The joint nearest a given x on the upper (or lower) run.
+        // A span's tension: the mean chain-wise bushing force over the joints
+        // on the run (upper or lower) within the middle 60 % of the span's x
+        // range, clear of the wheels at its ends; the mean filters the
+        // shoe-by-shoe ripple of a single joint.
         let gear = &p.running_gear;
         let split = 0.5 * (gear.roller_centres[0][1] + gear.road_wheel_centres[0][1]);
-        let nearest = |x: f64, upper: bool| {
-            (0..n)
-                .filter(|&i| (joints[i].y > split) == upper)
-                .min_by(|&a, &b| (joints[a].x - x).abs().total_cmp(&(joints[b].x - x).abs()))
+        let span_tension = |a: f64, b: f64, upper: bool| {
+            let (lo, hi) = (a.min(b), a.max(b));
+            let (lo, hi) = (lo + 0.2 * (hi - lo), hi - 0.2 * (hi - lo));
+            let (sum, count) = (0..n)
+                .filter(|&i| (joints[i].y > split) == upper && joints[i].x > lo && joints[i].x < hi)
+                .fold((0.0, 0usize), |(s, c), i| (s + tension(i), c + 1));
+            if count == 0 {
+                f64::NAN
+            } else {
+                sum / count as f64
+            }
         };
         let mut stations = vec![gear.sprocket_centre[0]];
         stations.extend(gear.roller_centres.iter().map(|c| c[0]));
         stations.push(t.idler_centre(t.theta0).x);
         let mut span_tensions = [f64::NAN; UPPER_SPANS];
         for (k, pair) in stations.windows(2).enumerate() {
-            if let Some(i) = nearest(0.5 * (pair[0] + pair[1]), true) {
-                span_tensions[k] = tension(i);
-            }
+            span_tensions[k] = span_tension(pair[0], pair[1], true);
         }
-        let lower_x = 0.5 * (gear.road_wheel_centres[2][0] + gear.road_wheel_centres[3][0]);
-        let lower_tension = nearest(lower_x, false).map_or(f64::NAN, tension);
+        let lower_tension = span_tension(
+            gear.road_wheel_centres[2][0],
+            gear.road_wheel_centres[3][0],
+            false,
+        );
 
         let mut wheel_gaps = [f64::INFINITY; ROAD_WHEELS];
         wheel_gaps.copy_from_slice(&probe.wheel_gap[s][..ROAD_WHEELS]);

@@ -18,10 +18,12 @@
 pub mod layout;
 pub mod params;
 
+pub mod drive;
 mod energy;
 mod forces;
 pub mod measure;
 mod placement;
+pub mod run;
 pub mod settle;
 mod sim;
 
@@ -181,7 +183,13 @@ impl Vehicle {
         let critical = |k: f64, m: f64, zeta: f64| 2.0 * zeta * (k * m).sqrt();
         let l0 = g
             .envelope(t, &g.design_road_wheels(), t.theta0)
-            .map_err(|e| error::out_of_range("running_gear", f64::NAN, format!("no envelope in the design position: {e}")))?
+            .map_err(|e| {
+                error::out_of_range(
+                    "running_gear",
+                    f64::NAN,
+                    format!("no envelope in the design position: {e}"),
+                )
+            })?
             .length;
         let teeth = g.sprocket_teeth as f64;
         let seated = p.track.pitch / (2.0 * (std::f64::consts::PI / teeth).sin());

@@ -84,7 +84,8 @@ impl Default for SuspensionParams {
             wheel_mass: 110.0,
             arm_mass: 75.0,
             torsion_stiffness: 4.0e4,
-            torsion_preload: [0.0; 6],
+            // From `tensiongym-sim static` (the static solve), rounded.
+            torsion_preload: [14149.0, 11193.0, 10574.0, 10062.0, 9701.0, 13112.0],
             torsion_damping: 500.0,
             shock_damping: 1.8e4,
             shock_stations: [true, true, false, false, false, true],
@@ -153,7 +154,8 @@ impl Default for TrackParams {
             shoe_mass: 28.1,
             shoe_inertia: 0.12,
             pitch: 0.1843,
-            running_offset: 0.0125,
+            // From `tensiongym-sim static`; vehicle.md guessed ≈ 0.0125 m.
+            running_offset: 0.00326,
             ground_offset: 0.05,
             bushing_stiffness: 5e7,
             bushing_damping: 2e3,

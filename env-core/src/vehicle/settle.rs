@@ -32,7 +32,9 @@ pub enum SettleError {
     Param(#[from] crate::ParamError),
     #[error("the settled-state cache was poisoned by a panic in another thread")]
     CachePoisoned,
-    #[error("the vehicle did not come to rest within {seconds} s (fastest coordinate still at {speed:.3e})")]
+    #[error(
+        "the vehicle did not come to rest within {seconds} s (fastest coordinate still at {speed:.3e})"
+    )]
     NotAtRest { seconds: f64, speed: f64 },
     #[error(
         "the chain is {by:.4} m {what} for the wheels: {shoes} shoes of pitch {pitch} m make {chain:.4} m, \
@@ -50,6 +52,10 @@ pub enum SettleError {
 
 /// Outer iterations of the static solve before it reports what it has.
 const MAX_TUNE_ITERATIONS: usize = 12;
+/// The static solve stops when every arm is this close to design (rad) …
+const ARM_TOLERANCE: f64 = 0.2f64 * std::f64::consts::PI / 180.0;
+/// … and the upper-span tension this close to its target (fraction).
+const TENSION_TOLERANCE: f64 = 0.01;
 /// Mass-proportional damping while settling (1/s): about critical for the
 /// hull's 1.7 Hz bounce.
 const RELAX: f64 = 20.0;
@@ -80,7 +86,13 @@ fn check_chain(vehicle: &Vehicle) -> Result<(), SettleError> {
         pin_loop: pin_loop.length,
     };
     let with = |what, by| match base.clone() {
-        SettleError::ChainLength { shoes, pitch, chain, pin_loop, .. } => SettleError::ChainLength {
+        SettleError::ChainLength {
+            shoes,
+            pitch,
+            chain,
+            pin_loop,
+            ..
+        } => SettleError::ChainLength {
             what,
             by,
             shoes,
@@ -122,28 +134,24 @@ pub fn settle_flat(vehicle: &Arc<Vehicle>) -> Result<Vec<f64>, SettleError> {
             let theta = y[layout.idler(side)[2]] - y[HULL_PITCH];
             let pressure = y[layout.load_pressure(side)];
             inputs.valve[s] = Valve::Open {
-                spool_command: p.hydraulics.holding_spool(pressure) + HOLD_GAIN * (theta - p.tensioner.theta0),
+                spool_command: p.hydraulics.holding_spool(pressure)
+                    + HOLD_GAIN * (theta - p.tensioner.theta0),
             };
             // The brake: without it the vehicle rolls, slowly, towards the
             // bottom of the chain's cogging (its energy varies with the
             // chain's phase round the wheels), resisted only by friction.
             let spin = layout.sprocket(side);
             let slip_rate = y[nq + spin] - y[nq + HULL_PITCH];
-            inputs.drive_torque[s] = BRAKE_STIFFNESS * (y[spin] - brake_at[s]) + BRAKE_DAMPING * slip_rate;
+            inputs.drive_torque[s] =
+                BRAKE_STIFFNESS * (y[spin] - brake_at[s]) + BRAKE_DAMPING * slip_rate;
         }
         sim.step(&inputs)?;
         if step % check_every == 0 && sim.time() > 0.5 {
-            let speed = sim.state()[nq..2 * nq].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let speed = sim.state()[nq..2 * nq]
+                .iter()
+                .fold(0.0f64, |m, v| m.max(v.abs()));
             if speed < REST_SPEED {
                 break;
-            }
-            if std::env::var("TG_DEBUG").is_ok() {
-                let v = &sim.state()[nq..2 * nq];
-                let (i, m) = v.iter().enumerate().fold((0, 0.0f64), |(bi, bm), (i, x)| if x.abs() > bm { (i, x.abs()) } else { (bi, bm) });
-                let sp = v[layout.sprocket(crate::Side::Left)];
-                let [_, _, ia] = layout.idler(crate::Side::Left);
-                let [sx, _, _] = layout.shoes(crate::Side::Left);
-                eprintln!("t={:.2} max {} {m:.3e} hull vx {:.2e} sprocket {:.2e} idler {:.2e} shoe0 vx {:.2e}", sim.time(), layout.name(i), v[0], sp, v[ia], v[sx]);
             }
             if sim.time() > MAX_SETTLE {
                 return Err(SettleError::NotAtRest {
@@ -167,11 +175,18 @@ pub fn settled(vehicle: &Arc<Vehicle>) -> Result<Arc<Vec<f64>>, SettleError> {
     static CACHE: OnceLock<Mutex<HashMap<String, Arc<Vec<f64>>>>> = OnceLock::new();
     let key = serde_json::to_string(vehicle.params()).unwrap_or_default();
     let cache = CACHE.get_or_init(Default::default);
-    if let Some(hit) = cache.lock().map_err(|_| SettleError::CachePoisoned)?.get(&key) {
+    if let Some(hit) = cache
+        .lock()
+        .map_err(|_| SettleError::CachePoisoned)?
+        .get(&key)
+    {
         return Ok(hit.clone());
     }
     let state = Arc::new(settle_flat(vehicle)?);
-    cache.lock().map_err(|_| SettleError::CachePoisoned)?.insert(key, state.clone());
+    cache
+        .lock()
+        .map_err(|_| SettleError::CachePoisoned)?
+        .insert(key, state.clone());
     Ok(state)
 }
 
@@ -211,7 +226,12 @@ pub fn place(vehicle: &Arc<Vehicle>, road: &Arc<Road>, x: f64) -> Result<Vec<f64
     }
     // Lift the vehicle by the highest point under it, then let it settle.
     let lift = (0..=80)
-        .flat_map(|k| SIDES.map(|side| road.side(side).height(x - reach + 2.0 * reach * k as f64 / 80.0)))
+        .flat_map(|k| {
+            SIDES.map(|side| {
+                road.side(side)
+                    .height(x - reach + 2.0 * reach * k as f64 / 80.0)
+            })
+        })
         .fold(f64::NEG_INFINITY, f64::max)
         .max(0.0);
     lift_all(vehicle, &mut y, lift + 0.01);
@@ -281,9 +301,13 @@ pub fn measure_state(vehicle: &Arc<Vehicle>, y: &[f64]) -> Result<Measurements, 
 /// The static solve: adjusts the torsion-bar preloads (arms at their design
 /// angles) and e (upper-span tension at `pretension` N) until both hold,
 /// starting from `params`. Returns the tuned parameters and the report.
-pub fn tune(mut params: VehicleParams, pretension: f64) -> Result<(VehicleParams, TuneReport), SettleError> {
+pub fn tune(
+    mut params: VehicleParams,
+    pretension: f64,
+) -> Result<(VehicleParams, TuneReport), SettleError> {
     let stiffness = params.suspension.torsion_stiffness;
     let mut iteration = 0;
+    let mut previous: Option<(f64, f64)> = None;
     loop {
         iteration += 1;
         let vehicle = Arc::new(Vehicle::new(params.clone())?);
@@ -292,10 +316,8 @@ pub fn tune(mut params: VehicleParams, pretension: f64) -> Result<(VehicleParams
         let left = &m.sides[0];
         let tension = left.span_tensions.iter().sum::<f64>() / left.span_tensions.len() as f64;
         let worst = left.arm_angles.iter().fold(0.0f64, |w, a| w.max(a.abs()));
-        if std::env::var("TG_DEBUG").is_ok() {
-            eprintln!("tune {iteration}: e {:.5} T {tension:.0} arms {:?} L {:.5}", params.track.running_offset, left.arm_angles.map(|a| (a.to_degrees() * 1000.0).round() / 1000.0), left.envelope_length);
-        }
-        let done = worst < 2e-4 && (tension - pretension).abs() < 0.005 * pretension;
+        let done =
+            worst < ARM_TOLERANCE && (tension - pretension).abs() < TENSION_TOLERANCE * pretension;
         if done || iteration == MAX_TUNE_ITERATIONS {
             let pressure = left.load_pressure;
             let report = TuneReport {
@@ -315,12 +337,31 @@ pub fn tune(mut params: VehicleParams, pretension: f64) -> Result<(VehicleParams
         }
         // Arm angles are positive with the wheel down: a sagging arm (wheel
         // pushed up, negative angle) needs more preload.
-        for (preload, angle) in params.suspension.torsion_preload.iter_mut().zip(left.arm_angles) {
+        for (preload, angle) in params
+            .suspension
+            .torsion_preload
+            .iter_mut()
+            .zip(left.arm_angles)
+        {
             *preload -= stiffness * angle;
         }
-        // Tension rises with e by about k_bushing · 2π / shoes per metre.
-        let slope = params.track.bushing_stiffness * std::f64::consts::TAU / params.track.shoes as f64;
-        params.track.running_offset += (pretension - tension) / slope;
+        // Tension rises with e. Once the arms are near design, a secant on
+        // the last two iterations; before that (the preloads still move the
+        // wheels), the estimate k_bushing · 2π / shoes of a chain stretched
+        // by 2π Δe. Steps are capped at 2 mm.
+        let estimate =
+            params.track.bushing_stiffness * std::f64::consts::TAU / params.track.shoes as f64;
+        let slope = match previous {
+            Some((e, t))
+                if worst < 5.0 * ARM_TOLERANCE
+                    && (params.track.running_offset - e).abs() > 1e-7 =>
+            {
+                ((tension - t) / (params.track.running_offset - e))
+                    .clamp(0.2 * estimate, 5.0 * estimate)
+            }
+            _ => estimate,
+        };
+        previous = Some((params.track.running_offset, tension));
+        params.track.running_offset += ((pretension - tension) / slope).clamp(-2e-3, 2e-3);
     }
 }
-

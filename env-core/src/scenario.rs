@@ -1,0 +1,199 @@
+//! Scenarios: a road, where the vehicle starts on it, the speed it is asked
+//! to drive, and when the run ends.
+//!
+//! Every scenario starts the vehicle at rest on flat road and asks it to
+//! accelerate at a fixed rate to its cruising speed, then hold it:
+//! - `flat`: flat road at a speed, for a duration;
+//! - `obstacles`: the paper's obstacle course (section 4.1): the centre of
+//!   mass starts 10 m into the 50 m run-up, the schedule reaches 30 km/h at
+//!   2.5 m/s² (3.3 s, 14 m), so the front road wheel meets the first bump at
+//!   about t = 6 s, and the run lasts 10 s, as the paper's;
+//! - `iso8608`: a class-D (or other) road of a given length at a speed, after
+//!   a flat lead-in long enough to reach that speed, with a 5 m fade-in; it
+//!   ends when the centre of mass leaves the rough section.
+
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{self, ParamError};
+use crate::road::{self, Iso8608, ObstacleCourse, Road, RoadClass};
+
+/// The speed schedule: accelerate at `acceleration` to `target`, then hold.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SpeedSchedule {
+    /// Cruising speed (m/s).
+    pub target: f64,
+    /// Acceleration to it (m/s²).
+    pub acceleration: f64,
+}
+
+impl SpeedSchedule {
+    /// The reference speed at time `t` (m/s).
+    pub fn at(&self, t: f64) -> f64 {
+        (self.acceleration * t).min(self.target)
+    }
+    /// Distance covered until the target speed is reached (m).
+    pub fn run_up(&self) -> f64 {
+        0.5 * self.target * self.target / self.acceleration
+    }
+}
+
+/// Acceleration of every schedule (m/s²), within what the engine gives this
+/// vehicle at 30 km/h (735 kW / 33.8 t / 8.3 m/s ≈ 2.6 m/s²).
+pub const ACCELERATION: f64 = 2.5;
+
+/// A scenario as configured.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum ScenarioSpec {
+    /// Flat road.
+    Flat {
+        /// Cruising speed (km/h).
+        speed_kmh: f64,
+        /// Run length (s).
+        duration: f64,
+    },
+    /// The paper's obstacle course.
+    Obstacles {
+        /// Cruising speed (km/h). Paper: 30.
+        speed_kmh: f64,
+        /// Run length (s). Paper: 10.
+        duration: f64,
+    },
+    /// An ISO 8608 random road.
+    Iso8608 {
+        /// Roughness class.
+        class: RoadClass,
+        /// Cruising speed (km/h).
+        speed_kmh: f64,
+        /// Length of the rough section (m). Paper: 200.
+        length: f64,
+        /// Road seed.
+        seed: u64,
+    },
+}
+
+/// A scenario ready to run.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// Short name, e.g. "obstacles" or "iso8608-D-20kmh".
+    pub name: String,
+    /// The road.
+    pub road: Arc<Road>,
+    /// Where the hull's centre of mass starts (m).
+    pub start_x: f64,
+    /// The run ends when the centre of mass passes this x (m) …
+    pub end_x: f64,
+    /// … or after this long (s).
+    pub duration: f64,
+    /// The speed schedule.
+    pub speed: SpeedSchedule,
+}
+
+/// Where the centre of mass starts on every road (m): the road's first
+/// metres are flat, and the track's rear end (5.5 m behind the centre of
+/// mass at most) stays on them.
+const START_X: f64 = 10.0;
+
+impl ScenarioSpec {
+    /// The paper's obstacle scenario.
+    pub fn obstacles() -> Self {
+        ScenarioSpec::Obstacles {
+            speed_kmh: 30.0,
+            duration: 10.0,
+        }
+    }
+
+    /// The paper's random-road scenario at `speed_kmh`: 200 m of class D.
+    pub fn class_d(speed_kmh: f64, seed: u64) -> Self {
+        ScenarioSpec::Iso8608 {
+            class: RoadClass::D,
+            speed_kmh,
+            length: 200.0,
+            seed,
+        }
+    }
+
+    /// Checks the fields and builds the road.
+    pub fn build(&self) -> Result<Scenario, ParamError> {
+        let speed = |kmh: f64| -> Result<SpeedSchedule, ParamError> {
+            error::positive("scenario.speed_kmh", kmh)?;
+            if kmh > 80.0 {
+                return Err(error::out_of_range(
+                    "scenario.speed_kmh",
+                    kmh,
+                    "above 80 km/h, beyond what this vehicle's model is meant for",
+                ));
+            }
+            Ok(SpeedSchedule {
+                target: kmh / 3.6,
+                acceleration: ACCELERATION,
+            })
+        };
+        match *self {
+            ScenarioSpec::Flat {
+                speed_kmh,
+                duration,
+            } => {
+                let schedule = speed(speed_kmh)?;
+                error::positive("scenario.duration", duration)?;
+                let length = START_X + schedule.target * duration + 20.0;
+                Ok(Scenario {
+                    name: format!("flat-{speed_kmh}kmh"),
+                    road: Arc::new(road::flat(length)?),
+                    start_x: START_X,
+                    end_x: f64::INFINITY,
+                    duration,
+                    speed: schedule,
+                })
+            }
+            ScenarioSpec::Obstacles {
+                speed_kmh,
+                duration,
+            } => {
+                let schedule = speed(speed_kmh)?;
+                error::positive("scenario.duration", duration)?;
+                let course = ObstacleCourse::default();
+                Ok(Scenario {
+                    name: "obstacles".into(),
+                    road: Arc::new(course.build()?),
+                    start_x: START_X,
+                    end_x: f64::INFINITY,
+                    duration,
+                    speed: schedule,
+                })
+            }
+            ScenarioSpec::Iso8608 {
+                class,
+                speed_kmh,
+                length,
+                seed,
+            } => {
+                let schedule = speed(speed_kmh)?;
+                error::positive("scenario.length", length)?;
+                // Reach speed on the flat, then 10 m more before the front
+                // wheel (about 4 m ahead of the centre of mass) meets roughness.
+                let lead_in = (START_X + schedule.run_up() + 15.0).ceil();
+                let spec = Iso8608 {
+                    class,
+                    length: length + 10.0,
+                    lead_in,
+                    fade_in: 5.0,
+                    ..Iso8608::default()
+                };
+                let end_x = lead_in + length;
+                Ok(Scenario {
+                    name: format!("iso8608-{class}-{speed_kmh}kmh"),
+                    road: Arc::new(spec.build(seed)?),
+                    start_x: START_X,
+                    end_x,
+                    duration: (end_x - START_X) / schedule.target
+                        + schedule.target / schedule.acceleration
+                        + 5.0,
+                    speed: schedule,
+                })
+            }
+        }
+    }
+}

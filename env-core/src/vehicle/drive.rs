@@ -1,0 +1,41 @@
+//! The drive: a PI speed controller that turns the speed schedule into
+//! sprocket torque, within the torque and power limits.
+
+use serde::{Deserialize, Serialize};
+
+use super::params::DriveParams;
+
+/// PI speed controller state (the same torque goes to both sprockets).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct SpeedController {
+    /// ∫ (v_ref − v) dt (m).
+    integral: f64,
+}
+
+impl SpeedController {
+    /// The torque per sprocket (N m, positive forward) for reference speed
+    /// `v_ref` and hull speed `v` (m/s), with the sprockets turning at
+    /// `sprocket_rate` relative to the hull (rad/s), after a time step `h` (s).
+    ///
+    /// τ = kp (v_ref − v) + ki ∫(v_ref − v) dt, clipped to ±max_torque and to
+    /// |τ ω| ≤ max_power / 2 per sprocket. The integral stops growing while
+    /// the output is clipped (anti-windup by conditional integration).
+    pub fn torque(
+        &mut self,
+        p: &DriveParams,
+        v_ref: f64,
+        v: f64,
+        sprocket_rate: f64,
+        h: f64,
+    ) -> f64 {
+        let error = v_ref - v;
+        let raw = p.speed_kp * error + p.speed_ki * (self.integral + error * h);
+        let power_limit = 0.5 * p.max_power / sprocket_rate.abs().max(1e-9);
+        let limit = p.max_torque.min(power_limit);
+        let torque = raw.clamp(-limit, limit);
+        if torque == raw {
+            self.integral += error * h;
+        }
+        torque
+    }
+}

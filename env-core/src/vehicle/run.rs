@@ -1,0 +1,115 @@
+//! A vehicle driving a scenario: the simulation, the speed controller at
+//! the physics rate, and the tensioner valves the caller sets.
+
+use std::sync::Arc;
+
+use thiserror::Error;
+
+use super::drive::SpeedController;
+use super::layout::{HULL_PITCH, HULL_X};
+use super::measure::Measurements;
+use super::settle::{self, SettleError};
+use super::{Inputs, SIDES, Sim, SimError, Vehicle};
+use crate::ParamError;
+use crate::hydraulics::Valve;
+use crate::params::VehicleParams;
+use crate::scenario::{Scenario, ScenarioSpec};
+
+/// Why a run could not start.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum RunError {
+    #[error("invalid parameters: {0}")]
+    Param(#[from] ParamError),
+    #[error(transparent)]
+    Settle(#[from] SettleError),
+    #[error(transparent)]
+    Sim(#[from] SimError),
+}
+
+/// A scenario in progress.
+#[derive(Debug, Clone)]
+pub struct Run {
+    sim: Sim,
+    scenario: Scenario,
+    drive: SpeedController,
+    /// The tensioner valves, left then right, held until changed.
+    pub valve: [Valve; 2],
+    inputs: Inputs,
+}
+
+impl Run {
+    /// Builds the vehicle and the scenario, and places the settled vehicle at
+    /// the scenario's start. The tensioners start locked.
+    pub fn new(params: VehicleParams, spec: &ScenarioSpec) -> Result<Self, RunError> {
+        let vehicle = Arc::new(Vehicle::new(params)?);
+        Self::start(vehicle, spec.build()?)
+    }
+
+    /// Starts `scenario` with `vehicle`.
+    pub fn start(vehicle: Arc<Vehicle>, scenario: Scenario) -> Result<Self, RunError> {
+        let y = settle::place(&vehicle, &scenario.road, scenario.start_x)?;
+        let sim = Sim::new(vehicle, scenario.road.clone(), y)?;
+        Ok(Self {
+            sim,
+            scenario,
+            drive: SpeedController::default(),
+            valve: [Valve::Locked; 2],
+            inputs: Inputs::default(),
+        })
+    }
+
+    /// The simulation.
+    pub fn sim(&self) -> &Sim {
+        &self.sim
+    }
+
+    /// The scenario.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// The inputs of the last step.
+    pub fn inputs(&self) -> &Inputs {
+        &self.inputs
+    }
+
+    /// Whether the scenario is over: its duration reached, or the vehicle
+    /// past its end.
+    pub fn finished(&self) -> bool {
+        self.sim.time() >= self.scenario.duration - 1e-9
+            || self.sim.state()[HULL_X] >= self.scenario.end_x
+    }
+
+    /// One physics step: the speed controller sets the drive torque, the
+    /// valves are as set.
+    pub fn step(&mut self) -> Result<(), SimError> {
+        let vehicle = self.sim.vehicle().clone();
+        let layout = vehicle.layout();
+        let nq = layout.nq();
+        let y = self.sim.state();
+        let h = vehicle.params().integration.step;
+        let v_ref = self.scenario.speed.at(self.sim.time());
+        // Sprocket speed relative to the hull; forward drive turns it
+        // negatively, so the power limit uses its magnitude.
+        let rate = SIDES
+            .iter()
+            .map(|&side| (y[nq + layout.sprocket(side)] - y[nq + HULL_PITCH]).abs())
+            .fold(0.0, f64::max);
+        let torque = self
+            .drive
+            .torque(&vehicle.params().drive, v_ref, y[nq + HULL_X], rate, h);
+        self.inputs = Inputs {
+            valve: self.valve,
+            drive_torque: [torque; 2],
+        };
+        self.sim.step(&self.inputs)
+    }
+
+    /// Measures the current state.
+    pub fn measure(&mut self) -> Measurements {
+        let inputs = self.inputs;
+        let (dy, probe) = self.sim.probe(&inputs);
+        self.sim.vehicle().measure(self.sim.state(), &dy, &probe)
+    }
+}
