@@ -3,45 +3,55 @@ use env_core::*;
 use std::sync::Arc;
 fn main() {
     let mut p = VehicleParams::default();
-    if std::env::var("RK4").is_ok() {
-        p.integration.scheme = env_core::vehicle::params::Scheme::Rk4;
-    }
-    if let Ok(x) = std::env::var("VREG") {
-        p.contact.friction_regularisation = x.parse().unwrap();
-    }
-    if let Ok(x) = std::env::var("TOOTH") {
-        p.contact.tooth_stiffness = x.parse().unwrap();
-    }
-    if let Ok(x) = std::env::var("TORS") {
-        p.track.bushing_torsion_stiffness = x.parse().unwrap();
-    }
+    let settled = settle::settled(&Arc::new(Vehicle::new(p.clone()).unwrap())).unwrap();
+    p.track.bushing_damping = 0.0;
+    p.track.bushing_torsion_damping = 0.0;
+    p.suspension.torsion_damping = 0.0;
+    p.suspension.shock_damping = 0.0;
+    p.suspension.pivot_damping = 0.0;
+    p.contact.wheel_damping_ratio = 0.0;
+    p.contact.ground_damping_ratio = 0.0;
+    p.contact.friction = 0.0;
     let v = Arc::new(Vehicle::new(p).unwrap());
-    let road = Arc::new(road::flat(1000.0).unwrap());
-    let y = design_state(&v, 0.0, 12.6e6).unwrap();
+    let road = Arc::new(road::flat(100.0).unwrap());
+    let mut y = settled.to_vec();
+    y[1] += 0.02;
+    y[2] += 0.01;
+    y[3] += 0.01; // perturb hull
     let l = v.layout();
-    let mut sim = Sim::new(v.clone(), road, y).unwrap();
-    sim.set_relax(20.0);
-    let inputs = Inputs::default();
-    let [sx, sz, sa] = l.shoes(Side::Left);
+    let mut c = Candidates::default();
+    c.refresh(&v, &y, &road);
+    let mut dy = vec![0.0; y.len()];
+    v.derivative(
+        &y,
+        &Inputs::default(),
+        &road,
+        &c,
+        &mut Scratch::default(),
+        &mut dy,
+        0.0,
+        None,
+    );
     let nq = l.nq();
-    for k in 0..20000 {
-        sim.step(&inputs).unwrap();
-        if k % 4000 == 0 || (k > 30000 && k % 7 == 0 && k < 30100) {
-            let y = sim.state();
-            let i = 30;
-            println!("hull vx {:.3e} ", y[nq]);
-            println!(
-                "t={:.4} shoe30 x {:.4} z {:.5} a {:.5} (29: {:.5}, 31: {:.5}) w {:.3e}",
-                sim.time(),
-                y[sx + i],
-                y[sz + i],
-                y[sa + i],
-                y[sa + i - 1],
-                y[sa + i + 1],
-                y[nq + sa + i]
-            );
+    let mut worst = (0.0, 0usize);
+    for i in 0..nq {
+        let hstep = 1e-7;
+        let mut yp = y.clone();
+        yp[i] += hstep;
+        let mut ym = y.clone();
+        ym[i] -= hstep;
+        let ep = v.energy(&yp, &road, &c).total();
+        let em = v.energy(&ym, &road, &c).total();
+        let grad = -(ep - em) / (2.0 * hstep);
+        let force = dy[nq + i] * v.mass[i];
+        let err = (grad - force).abs();
+        if err > 1.0 {
+            println!("{} force {:.3} -dE/dq {:.3}", l.name(i), force, grad);
+        }
+        if err > worst.0 {
+            worst = (err, i);
         }
     }
-    let (_, pr) = sim.probe(&inputs);
-    println!("gaps {:?}", pr.wheel_gap[0]);
+    println!("worst {} {}", worst.0, l.name(worst.1));
+    // hydraulic: check oil
 }

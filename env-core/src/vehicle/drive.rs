@@ -3,6 +3,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::SIDES;
+use super::layout::{HULL_PITCH, Layout};
 use super::params::DriveParams;
 
 /// PI speed controller state (the same torque goes to both sprockets).
@@ -37,5 +39,42 @@ impl SpeedController {
             self.integral += error * h;
         }
         torque
+    }
+}
+
+/// A parking brake on both sprockets: a stiff torsional spring–damper
+/// holding each sprocket at the angle it had, relative to the hull, when the
+/// brake was set.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Brake {
+    /// Sprocket angles relative to the hull when set (rad).
+    held: [f64; 2],
+}
+
+/// Brake stiffness (N m/rad) and damping (N m s/rad).
+const BRAKE_STIFFNESS: f64 = 1e6;
+const BRAKE_DAMPING: f64 = 2e4;
+
+impl Brake {
+    /// Sets the brake at state `y`.
+    pub fn set(layout: Layout, y: &[f64]) -> Self {
+        Self {
+            held: SIDES.map(|side| y[layout.sprocket(side)] - y[HULL_PITCH]),
+        }
+    }
+
+    /// The drive torques (N m, positive forward) that hold the sprockets.
+    pub fn torques(&self, layout: Layout, y: &[f64]) -> [f64; 2] {
+        let nq = layout.nq();
+        let mut out = [0.0; 2];
+        for (s, side) in SIDES.into_iter().enumerate() {
+            let spin = layout.sprocket(side);
+            let angle = y[spin] - y[HULL_PITCH] - self.held[s];
+            let rate = y[nq + spin] - y[nq + HULL_PITCH];
+            // Forward drive turns the sprocket negatively: resisting a
+            // positive slip takes a positive (forward) drive torque.
+            out[s] = BRAKE_STIFFNESS * angle + BRAKE_DAMPING * rate;
+        }
+        out
     }
 }

@@ -69,8 +69,11 @@ pub struct Probe {
     pub wheel_gap: [[f64; CIRCLES]; 2],
     /// Per side: total normal force on each circle from the track (N).
     pub wheel_force: [[f64; CIRCLES]; 2],
-    /// Per side: pins seated in a tooth gap (below the tooth tip).
+    /// Per side: pins in a tooth gap, below the tip.
     pub engaged_pins: [usize; 2],
+    /// Per side: pins riding on a tooth's tip instead of in a gap: the
+    /// sprocket has lost engagement there.
+    pub pins_on_tips: [usize; 2],
     /// Per side: total ground force on the track, (x, z) (N).
     pub ground_force: [V2; 2],
     /// Per side: torque the track puts on the sprocket (N m).
@@ -221,7 +224,7 @@ impl Vehicle {
                 load_pressure: h[2 * s],
                 spool: h[2 * s + 1],
             };
-            let cylinder_velocity = self.side_forces(
+            self.side_forces(
                 side,
                 &frame,
                 q,
@@ -234,12 +237,8 @@ impl Vehicle {
                 force,
                 probe,
             );
-            let rates = p
-                .hydraulics
-                .rates(&hydraulic, inputs.valve[s], cylinder_velocity);
-            dy[2 * nq + 2 * s] = rates.load_pressure;
-            dy[2 * nq + 2 * s + 1] = rates.spool;
         }
+        self.hydraulic_rates(y, inputs, &mut dy[2 * nq..]);
 
         for i in 0..nq {
             dy[i] = v[i];
@@ -265,7 +264,6 @@ fn scratch_trig<'a>(
 
 impl Vehicle {
     /// Forces within one side's track system (and its reactions on the hull).
-    /// Returns the cylinder's extension rate dL1/dt (m/s).
     #[allow(clippy::too_many_arguments)]
     fn side_forces(
         &self,
@@ -280,7 +278,7 @@ impl Vehicle {
         (cos, sin): (&mut [f64], &mut [f64]),
         force: &mut [f64],
         mut probe: Option<&mut Probe>,
-    ) -> f64 {
+    ) {
         let s = side as usize;
         let layout = self.layout();
         let p = self.params();
@@ -324,7 +322,7 @@ impl Vehicle {
 
         self.road_arm_forces(side, frame, q, v, force);
         let wheels = self.circles(side, frame, q, v);
-        let cylinder_velocity = self.idler_forces(side, frame, q, v, hydraulic, force);
+        self.idler_forces(side, frame, q, v, hydraulic, force);
 
         // Wheel and roller on a shoe's running surface: the surface is the
         // segment from −p/2 to +p/2 along the shoe, e inside the pin line.
@@ -384,7 +382,6 @@ impl Vehicle {
             probe.as_deref_mut(),
         );
         self.ground_forces(side, q, v, road, candidates, (cos, sin), force, probe);
-        cylinder_velocity
     }
 
     /// Road arms: pins, torsion bars, dampers and stops.
@@ -506,7 +503,6 @@ impl Vehicle {
     }
 
     /// The idler arm: its pin, stroke stops and the cylinder torque (eq. 18).
-    /// Returns dL1/dt (m/s, eq. 3).
     fn idler_forces(
         &self,
         side: Side,
@@ -515,7 +511,7 @@ impl Vehicle {
         v: &[f64],
         hydraulic: &HydraulicState,
         force: &mut [f64],
-    ) -> f64 {
+    ) {
         let layout = self.layout();
         let p = self.params();
         let t = &p.tensioner;
@@ -535,7 +531,6 @@ impl Vehicle {
             force,
         );
         let theta = q[ia] - q[HULL_PITCH];
-        let theta_rate = v[ia] - v[HULL_PITCH];
         let (lo, hi) = t.theta_range();
         let over = if theta > hi {
             theta - hi
@@ -549,7 +544,30 @@ impl Vehicle {
             - p.idler_arm.stop_stiffness * over;
         force[ia] += torque;
         force[HULL_PITCH] -= torque;
-        t.cylinder_velocity(theta, theta_rate)
+    }
+
+    /// The hydraulic states' rates for state `y` (eqs 3, 5–8), into `out`
+    /// (p_L and spool rates per side, left then right).
+    pub fn hydraulic_rates(&self, y: &[f64], inputs: &Inputs, out: &mut [f64]) {
+        let layout = self.layout();
+        let nq = layout.nq();
+        let p = self.params();
+        for (s, side) in SIDES.into_iter().enumerate() {
+            let ia = layout.idler(side)[2];
+            let theta = y[ia] - y[HULL_PITCH];
+            let theta_rate = y[nq + ia] - y[nq + HULL_PITCH];
+            let state = HydraulicState {
+                load_pressure: y[layout.load_pressure(side)],
+                spool: y[layout.spool(side)],
+            };
+            let rates = p.hydraulics.rates(
+                &state,
+                inputs.valve[s],
+                p.tensioner.cylinder_velocity(theta, theta_rate),
+            );
+            out[2 * s] = rates.load_pressure;
+            out[2 * s + 1] = rates.spool;
+        }
     }
 }
 
@@ -558,10 +576,11 @@ impl Vehicle {
     ///
     /// Each tooth gap is a V notch seated on the pitch circle: in the gap's
     /// frame (s along the pitch circle, ρ radially out from it) the flanks
-    /// are the lines |s| = ρ tan(flank angle). A pin is pushed back along
-    /// the flank normal by its penetration, and out of the root if ρ < 0;
-    /// both are penalty springs with damping. A pin beyond the tooth tip
-    /// (ρ ≥ tooth height) has left the gap and feels nothing.
+    /// are the lines |s| = ρ tan(flank angle), and the teeth between the
+    /// notches end in a tip land at ρ = tooth height. A pin is pushed back
+    /// along the flank normal by its penetration, out of the root if ρ < 0,
+    /// or out radially if it sits on a tip; all are penalty springs with
+    /// damping. A pin beyond the tips feels nothing.
     #[allow(clippy::too_many_arguments)]
     fn sprocket_forces(
         &self,
@@ -595,7 +614,7 @@ impl Vehicle {
         let gap_angle = TAU / p.running_gear.sprocket_teeth as f64;
         let (flank_sin, flank_cos) = c.flank_angle.sin_cos();
         let flank_tan = flank_sin / flank_cos;
-        let mut engaged = 0;
+        let (mut engaged, mut on_tips) = (0, 0);
         let mut track_torque = 0.0;
         for &k in &candidates.pins[s] {
             let i = k as usize;
@@ -615,29 +634,48 @@ impl Vehicle {
             if rho >= c.tooth_height || dist == 0.0 {
                 continue;
             }
-            engaged += 1;
             let radial = r / dist;
             let tangential = perp(radial);
             let relative = pin_velocity - (hub_velocity + alpha_rate * perp(r));
             let (v_rho, v_s) = (relative.dot(&radial), relative.dot(&tangential));
+            // s: the pin's offset from the nearest gap, as arc on the pitch
+            // circle; ∂s/∂(pin position) = (r_p / dist) along the tangent.
             let turn = r.y.atan2(r.x) - alpha;
             let offset = turn - gap_angle * (turn / gap_angle).round();
-            let s_arc = dist * offset;
+            let s_arc = pitch_radius * offset;
+            let s_gain = pitch_radius / dist;
             let (mut f_s, mut f_rho) = (0.0, 0.0);
             let mut stored = 0.0;
             if rho < 0.0 {
                 f_rho += (-c.tooth_stiffness * rho - self.tooth_damping * v_rho).max(0.0);
                 stored += 0.5 * c.tooth_stiffness * rho * rho;
             }
+            // Into the flank, or down onto the tooth's tip land: whichever
+            // penetration is smaller is the contact (so a pin arriving off a
+            // gap lands on the tip and is pushed out, not slammed sideways).
             let above = if rho > 0.0 { 1.0 } else { 0.0 };
-            let depth = (s_arc.abs() - above * rho * flank_tan) * flank_cos;
-            if depth > 0.0 {
-                let sign = s_arc.signum();
-                let closing = (sign * v_s - above * flank_tan * v_rho) * flank_cos;
-                let magnitude = (c.tooth_stiffness * depth + self.tooth_damping * closing).max(0.0);
-                f_s -= magnitude * sign * flank_cos;
-                f_rho += magnitude * above * flank_sin;
-                stored += 0.5 * c.tooth_stiffness * depth * depth;
+            let flank_depth = (s_arc.abs() - above * rho * flank_tan) * flank_cos;
+            let tip_depth = c.tooth_height - rho;
+            let on_tip = flank_depth > tip_depth;
+            if on_tip {
+                let magnitude =
+                    (c.tooth_stiffness * tip_depth - self.tooth_damping * v_rho).max(0.0);
+                f_rho += magnitude;
+                stored += 0.5 * c.tooth_stiffness * tip_depth * tip_depth;
+                on_tips += 1;
+            } else {
+                engaged += 1;
+                if flank_depth > 0.0 {
+                    // The force is −k depth ∇depth, ∇depth = (sign s · s_gain cos φ,
+                    // −sin φ above the seat) along (tangent, radius).
+                    let sign = s_arc.signum();
+                    let closing = sign * s_gain * flank_cos * v_s - above * flank_sin * v_rho;
+                    let magnitude =
+                        (c.tooth_stiffness * flank_depth + self.tooth_damping * closing).max(0.0);
+                    f_s -= magnitude * sign * s_gain * flank_cos;
+                    f_rho += magnitude * above * flank_sin;
+                    stored += 0.5 * c.tooth_stiffness * flank_depth * flank_depth;
+                }
             }
             if let Some(pr) = probe.as_deref_mut() {
                 pr.contact_energy += stored;
@@ -651,6 +689,7 @@ impl Vehicle {
         }
         if let Some(pr) = probe.as_deref_mut() {
             pr.engaged_pins[s] = engaged;
+            pr.pins_on_tips[s] = on_tips;
             pr.sprocket_torque[s] = track_torque;
         }
     }

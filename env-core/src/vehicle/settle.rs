@@ -12,6 +12,7 @@ use std::sync::{Arc, Mutex, OnceLock};
 use serde::Serialize;
 use thiserror::Error;
 
+use super::drive::Brake;
 use super::layout::{HULL_PITCH, HULL_X, HULL_Z};
 use super::measure::Measurements;
 use super::{Inputs, SIDES, Sim, SimError, Vehicle};
@@ -65,9 +66,6 @@ const REST_SPEED: f64 = 1e-5;
 const MAX_SETTLE: f64 = 15.0;
 /// Idler-holding servo gain while settling (m of spool per rad of error).
 const HOLD_GAIN: f64 = 5e-3;
-/// Sprocket brake while settling: stiffness (N m/rad) and damping (N m s/rad).
-const BRAKE_STIFFNESS: f64 = 1e6;
-const BRAKE_DAMPING: f64 = 2e4;
 /// The chain may be stretched by at most this fraction onto the wheels.
 const MAX_STRETCH: f64 = 0.02;
 
@@ -127,7 +125,10 @@ pub fn settle_flat(vehicle: &Arc<Vehicle>) -> Result<Vec<f64>, SettleError> {
     let h = p.integration.step;
     let check_every = (0.05 / h).ceil() as usize;
     let mut inputs = Inputs::default();
-    let brake_at = SIDES.map(|side| sim.state()[layout.sprocket(side)]);
+    // The brake: without it the vehicle rolls, slowly, towards the bottom of
+    // the chain's cogging (its energy varies with the chain's phase round the
+    // wheels), resisted only by friction.
+    let brake = Brake::set(layout, sim.state());
     for step in 0.. {
         for (s, side) in SIDES.into_iter().enumerate() {
             let y = sim.state();
@@ -137,14 +138,8 @@ pub fn settle_flat(vehicle: &Arc<Vehicle>) -> Result<Vec<f64>, SettleError> {
                 spool_command: p.hydraulics.holding_spool(pressure)
                     + HOLD_GAIN * (theta - p.tensioner.theta0),
             };
-            // The brake: without it the vehicle rolls, slowly, towards the
-            // bottom of the chain's cogging (its energy varies with the
-            // chain's phase round the wheels), resisted only by friction.
-            let spin = layout.sprocket(side);
-            let slip_rate = y[nq + spin] - y[nq + HULL_PITCH];
-            inputs.drive_torque[s] =
-                BRAKE_STIFFNESS * (y[spin] - brake_at[s]) + BRAKE_DAMPING * slip_rate;
         }
+        inputs.drive_torque = brake.torques(layout, sim.state());
         sim.step(&inputs)?;
         if step % check_every == 0 && sim.time() > 0.5 {
             let speed = sim.state()[nq..2 * nq]

@@ -122,8 +122,10 @@ impl Sim {
                 h,
             ),
             Scheme::Symplectic => {
-                // Semi-implicit Euler: v += h a(q, v); q += h v_new; the
-                // first-order hydraulic states by explicit Euler.
+                // Semi-implicit Euler: v += h a(q, v, p); q += h v_new; then
+                // the hydraulic states from the new motion, p += h ṗ(q_new,
+                // v_new, p), so that the oil column, a spring on the arm, is
+                // stepped the same semi-implicit way as the mechanical ones.
                 vehicle.derivative(
                     &self.y,
                     inputs,
@@ -135,13 +137,17 @@ impl Sim {
                     None,
                 );
                 let nq = vehicle.layout().nq();
-                let (q, rest) = self.y.split_at_mut(nq);
-                let (v, hydraulic) = rest.split_at_mut(nq);
-                for ((v, q), a) in v.iter_mut().zip(q.iter_mut()).zip(&self.dy[nq..2 * nq]) {
-                    *v += h * a;
-                    *q += h * *v;
+                {
+                    let (q, rest) = self.y.split_at_mut(nq);
+                    let v = &mut rest[..nq];
+                    for ((v, q), a) in v.iter_mut().zip(q.iter_mut()).zip(&self.dy[nq..2 * nq]) {
+                        *v += h * a;
+                        *q += h * *v;
+                    }
                 }
-                for (x, rate) in hydraulic.iter_mut().zip(&self.dy[2 * nq..]) {
+                let mut rates = [0.0; 4];
+                vehicle.hydraulic_rates(&self.y, inputs, &mut rates);
+                for (x, rate) in self.y[2 * nq..].iter_mut().zip(rates) {
                     *x += h * rate;
                 }
             }

@@ -1,0 +1,76 @@
+//! Helpers shared by the vehicle tests.
+#![allow(dead_code)]
+
+use std::sync::Arc;
+
+use env_core::VehicleParams;
+use env_core::scenario::ScenarioSpec;
+use env_core::vehicle::measure::Measurements;
+use env_core::vehicle::params::Scheme;
+use env_core::vehicle::run::Run;
+
+/// Reference parameters with the given scheme and step.
+pub fn params(scheme: Scheme, step: f64) -> VehicleParams {
+    let mut p = VehicleParams::default();
+    p.integration.scheme = scheme;
+    p.integration.step = step;
+    // Keep the candidate refresh at the same interval in time.
+    p.integration.candidate_refresh = ((20.0 * 1e-4 / step).round() as usize).max(1);
+    p
+}
+
+/// Drives `spec` with locked tensioners, measuring every `sample` s, until
+/// the scenario ends or `max_time` s.
+pub fn drive(
+    params: VehicleParams,
+    spec: &ScenarioSpec,
+    sample: f64,
+    max_time: f64,
+) -> Vec<(f64, Measurements)> {
+    let h = params.integration.step;
+    let mut run = Run::new(params, spec).expect("run starts");
+    let per = (sample / h).round() as usize;
+    let mut out = Vec::new();
+    let mut k = 0usize;
+    loop {
+        if k % per == 0 {
+            out.push((run.sim().time(), run.measure()));
+        }
+        if run.finished() || run.sim().time() >= max_time - 1e-9 {
+            break;
+        }
+        run.step().unwrap_or_else(|e| {
+            panic!("{} at {:.3} s: {e}", run.scenario().name, run.sim().time())
+        });
+        k += 1;
+    }
+    out
+}
+
+/// RMS of a − b over paired samples.
+pub fn rms_diff(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    (a.iter()
+        .zip(b)
+        .take(n)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        / n as f64)
+        .sqrt()
+}
+
+/// Means over consecutive windows of `w` samples.
+pub fn window_means(a: &[f64], w: usize) -> Vec<f64> {
+    a.chunks_exact(w)
+        .map(|c| c.iter().sum::<f64>() / w as f64)
+        .collect()
+}
+
+pub fn mean(a: &[f64]) -> f64 {
+    a.iter().sum::<f64>() / a.len() as f64
+}
+
+/// Shared vehicle for tests that only read it.
+pub fn reference_vehicle() -> Arc<env_core::vehicle::Vehicle> {
+    Arc::new(env_core::vehicle::Vehicle::new(VehicleParams::default()).expect("reference vehicle"))
+}
