@@ -1,57 +1,44 @@
 use env_core::vehicle::*;
 use env_core::*;
 use std::sync::Arc;
-fn main() {
+fn run(h: f64, scheme: params::Scheme) -> Vec<f64> {
     let mut p = VehicleParams::default();
-    let settled = settle::settled(&Arc::new(Vehicle::new(p.clone()).unwrap())).unwrap();
-    p.track.bushing_damping = 0.0;
-    p.track.bushing_torsion_damping = 0.0;
-    p.suspension.torsion_damping = 0.0;
-    p.suspension.shock_damping = 0.0;
-    p.suspension.pivot_damping = 0.0;
-    p.contact.wheel_damping_ratio = 0.0;
-    p.contact.ground_damping_ratio = 0.0;
-    p.contact.friction = 0.0;
-    let v = Arc::new(Vehicle::new(p).unwrap());
+    p.integration.scheme = scheme;
+    p.integration.step = h;
+    p.integration.candidate_refresh = ((20.0 * 1e-4 / h).round() as usize).max(1);
     let road = Arc::new(road::flat(100.0).unwrap());
-    let mut y = settled.to_vec();
-    y[1] += 0.02;
-    y[2] += 0.01;
-    y[3] += 0.01; // perturb hull
-    let l = v.layout();
-    let mut c = Candidates::default();
-    c.refresh(&v, &y, &road);
-    let mut dy = vec![0.0; y.len()];
-    v.derivative(
-        &y,
-        &Inputs::default(),
-        &road,
-        &c,
-        &mut Scratch::default(),
-        &mut dy,
-        0.0,
-        None,
-    );
-    let nq = l.nq();
-    let mut worst = (0.0, 0usize);
-    for i in 0..nq {
-        let hstep = 1e-7;
-        let mut yp = y.clone();
-        yp[i] += hstep;
-        let mut ym = y.clone();
-        ym[i] -= hstep;
-        let ep = v.energy(&yp, &road, &c).total();
-        let em = v.energy(&ym, &road, &c).total();
-        let grad = -(ep - em) / (2.0 * hstep);
-        let force = dy[nq + i] * v.mass[i];
-        let err = (grad - force).abs();
-        if err > 1.0 {
-            println!("{} force {:.3} -dE/dq {:.3}", l.name(i), force, grad);
+    let reference = Arc::new(Vehicle::new(VehicleParams::default()).unwrap());
+    let y = settle::place(&reference, &road, 10.0).unwrap();
+    let vehicle = Arc::new(Vehicle::new(p).unwrap());
+    let mut sim = Sim::new(vehicle.clone(), road.clone(), y).unwrap();
+    let inputs = Inputs {
+        drive_torque: [8e3; 2],
+        ..Inputs::default()
+    };
+    let per = (0.01 / h).round() as usize;
+    let mut out = vec![];
+    for k in 0..=(2.0 / h).round() as usize {
+        if k % per == 0 {
+            let (dy, probe) = sim.probe(&inputs);
+            let m = vehicle.measure(sim.state(), &dy, &probe);
+            out.push(m.sides[0].span_tensions.iter().sum::<f64>() / 5.0);
         }
-        if err > worst.0 {
-            worst = (err, i);
-        }
+        sim.step(&inputs).unwrap();
     }
-    println!("worst {} {}", worst.0, l.name(worst.1));
-    // hydraulic: check oil
+    out
+}
+fn main() {
+    let s = params::Scheme::Symplectic;
+    let a = run(1e-4, s);
+    let b = run(5e-5, s);
+    let c = run(2.5e-5, s);
+    for i in (0..a.len()).step_by(20) {
+        println!(
+            "{:.2} {:.2} {:.2} {:.1}",
+            i as f64 * 0.01,
+            a[i] - b[i],
+            b[i] - c[i],
+            a[i]
+        );
+    }
 }

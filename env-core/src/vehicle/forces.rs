@@ -133,6 +133,19 @@ impl HullFrame {
     }
 }
 
+/// Penetration over which contact damping ramps up to its full value (m).
+const DAMPING_RAMP: f64 = 5e-4;
+
+/// A penalty contact's normal force for penetration `depth` > 0 (m) closing
+/// at `rate` (m/s): k δ + c(δ) δ̇, never pulling. The damping grows linearly
+/// over the first [`DAMPING_RAMP`] of penetration, so the force starts from
+/// zero at first touch instead of jumping to c δ̇.
+#[inline]
+fn penalty(stiffness: f64, damping: f64, depth: f64, rate: f64) -> f64 {
+    let ramp = (depth / DAMPING_RAMP).min(1.0);
+    (stiffness * depth + ramp * damping * rate).max(0.0)
+}
+
 /// `r` turned by +90°.
 #[inline]
 fn perp(r: V2) -> V2 {
@@ -357,7 +370,7 @@ impl Vehicle {
             }
             let r_shoe = along * t + e * inward;
             let closing = (point_velocity(i, r_shoe) - w.velocity).dot(&normal);
-            let magnitude = (-c.wheel_stiffness * gap + self.wheel_damping * closing).max(0.0);
+            let magnitude = penalty(c.wheel_stiffness, self.wheel_damping, -gap, closing);
             let f = magnitude * normal;
             push_body(force, shoe(i), r_shoe, -f);
             match w.body {
@@ -576,7 +589,8 @@ impl Vehicle {
     ///
     /// Each tooth gap is a V notch seated on the pitch circle: in the gap's
     /// frame (s along the pitch circle, ρ radially out from it) the flanks
-    /// are the lines |s| = ρ tan(flank angle), and the teeth between the
+    /// are the lines |s| = clearance + ρ tan(flank angle), so the gap's flat
+    /// bottom lets a stretched chain's pins seat off-centre, and the teeth between the
     /// notches end in a tip land at ρ = tooth height. A pin is pushed back
     /// along the flank normal by its penetration, out of the root if ρ < 0,
     /// or out radially if it sits on a tip; all are penalty springs with
@@ -647,19 +661,19 @@ impl Vehicle {
             let (mut f_s, mut f_rho) = (0.0, 0.0);
             let mut stored = 0.0;
             if rho < 0.0 {
-                f_rho += (-c.tooth_stiffness * rho - self.tooth_damping * v_rho).max(0.0);
+                f_rho += penalty(c.tooth_stiffness, self.tooth_damping, -rho, -v_rho);
                 stored += 0.5 * c.tooth_stiffness * rho * rho;
             }
             // Into the flank, or down onto the tooth's tip land: whichever
             // penetration is smaller is the contact (so a pin arriving off a
             // gap lands on the tip and is pushed out, not slammed sideways).
             let above = if rho > 0.0 { 1.0 } else { 0.0 };
-            let flank_depth = (s_arc.abs() - above * rho * flank_tan) * flank_cos;
+            let flank_depth =
+                (s_arc.abs() - c.tooth_clearance - above * rho * flank_tan) * flank_cos;
             let tip_depth = c.tooth_height - rho;
             let on_tip = flank_depth > tip_depth;
             if on_tip {
-                let magnitude =
-                    (c.tooth_stiffness * tip_depth - self.tooth_damping * v_rho).max(0.0);
+                let magnitude = penalty(c.tooth_stiffness, self.tooth_damping, tip_depth, -v_rho);
                 f_rho += magnitude;
                 stored += 0.5 * c.tooth_stiffness * tip_depth * tip_depth;
                 on_tips += 1;
@@ -671,7 +685,7 @@ impl Vehicle {
                     let sign = s_arc.signum();
                     let closing = sign * s_gain * flank_cos * v_s - above * flank_sin * v_rho;
                     let magnitude =
-                        (c.tooth_stiffness * flank_depth + self.tooth_damping * closing).max(0.0);
+                        penalty(c.tooth_stiffness, self.tooth_damping, flank_depth, closing);
                     f_s -= magnitude * sign * s_gain * flank_cos;
                     f_rho += magnitude * above * flank_sin;
                     stored += 0.5 * c.tooth_stiffness * flank_depth * flank_depth;
@@ -736,8 +750,12 @@ impl Vehicle {
                 let tangent = V2::new(1.0, slope) / norm;
                 let point_velocity = velocity + v[sa + i] * perp(r);
                 let closing = -point_velocity.dot(&normal);
-                let f_n =
-                    (c.ground_stiffness * below / norm + self.ground_damping * closing).max(0.0);
+                let f_n = penalty(
+                    c.ground_stiffness,
+                    self.ground_damping,
+                    below / norm,
+                    closing,
+                );
                 let coulomb = c.friction * f_n;
                 let regularisation = c
                     .friction_regularisation

@@ -85,7 +85,7 @@ impl Default for SuspensionParams {
             arm_mass: 75.0,
             torsion_stiffness: 4.0e4,
             // From `tensiongym-sim static` (the static solve), rounded.
-            torsion_preload: [14149.0, 11193.0, 10574.0, 10062.0, 9701.0, 13112.0],
+            torsion_preload: [14240.0, 11196.0, 10586.0, 10029.0, 9649.0, 13351.0],
             torsion_damping: 500.0,
             shock_damping: 1.8e4,
             shock_stations: [true, true, false, false, false, true],
@@ -155,7 +155,7 @@ impl Default for TrackParams {
             shoe_inertia: 0.12,
             pitch: 0.1843,
             // From `tensiongym-sim static`; vehicle.md guessed ≈ 0.0125 m.
-            running_offset: 0.00326,
+            running_offset: 0.003565,
             ground_offset: 0.05,
             bushing_stiffness: 5e7,
             bushing_damping: 2e3,
@@ -183,6 +183,10 @@ pub struct ContactParams {
     /// Flank angle from the radial direction (rad): a loaded pin is pushed
     /// out along the flank by tan(angle) of the load.
     pub flank_angle: f64,
+    /// Half-width of a tooth gap's flat bottom, along the pitch circle (m):
+    /// the play that lets the pins of a stretched chain (a few mm over the
+    /// wrap) seat without climbing the flanks.
+    pub tooth_clearance: f64,
     /// Shoe ground face on the road, stiffness per contact point (N/m), two
     /// points a shoe. vehicle.md: 1e7.
     pub ground_stiffness: f64,
@@ -217,6 +221,7 @@ impl Default for ContactParams {
             tooth_stiffness: 5e7,
             tooth_height: 0.05,
             flank_angle: 15f64.to_radians(),
+            tooth_clearance: 0.012,
             ground_stiffness: 1e7,
             ground_damping_ratio: 0.3,
             ground_point_offset: 0.075,
@@ -371,6 +376,7 @@ impl ContactParams {
         error::positive("contact.tooth_stiffness", self.tooth_stiffness)?;
         error::positive("contact.tooth_height", self.tooth_height)?;
         error::non_negative("contact.flank_angle", self.flank_angle)?;
+        error::non_negative("contact.tooth_clearance", self.tooth_clearance)?;
         if self.flank_angle >= std::f64::consts::FRAC_PI_2 {
             return Err(error::out_of_range(
                 "contact.flank_angle",

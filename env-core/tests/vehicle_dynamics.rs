@@ -1,0 +1,198 @@
+//! The vehicle in motion: the two schemes against each other, convergence
+//! under step halving, traction, robustness and determinism.
+
+mod common;
+
+use std::sync::Arc;
+
+use common::{drive, params, rms_diff, window_means};
+use env_core::road;
+use env_core::road::RoadClass;
+use env_core::scenario::ScenarioSpec;
+use env_core::vehicle::measure::{Measurements, UPPER_SPANS};
+use env_core::vehicle::params::Scheme;
+use env_core::vehicle::run::Run;
+use env_core::vehicle::settle;
+use env_core::vehicle::{Inputs, Sim, Vehicle};
+
+fn column(history: &[(f64, Measurements)], f: impl Fn(&Measurements) -> f64) -> Vec<f64> {
+    history.iter().map(|(_, m)| f(m)).collect()
+}
+
+/// Runs `spec` with both schemes at 1e-4 s and compares L and the upper-span
+/// tensions. Tensions are compared as 0.1 s means: their shoe-passing ripple
+/// (≈ 30 Hz at 20 km/h) is sensitive to the stiff contact modes and differs
+/// pointwise even between RK4 at h and h/2.
+fn schemes_agree(spec: &ScenarioSpec, max_time: f64) {
+    let rk4 = drive(params(Scheme::Rk4, 1e-4), spec, 0.01, max_time);
+    let symplectic = drive(params(Scheme::Symplectic, 1e-4), spec, 0.01, max_time);
+    assert_eq!(rk4.len(), symplectic.len());
+    for s in 0..2 {
+        let l = |h: &[(f64, Measurements)]| column(h, |m| m.sides[s].envelope_length);
+        let l_rms = rms_diff(&l(&rk4), &l(&symplectic));
+        assert!(l_rms < 1e-3, "side {s}: L differs by {l_rms} m RMS");
+        for k in 0..UPPER_SPANS {
+            let t = |h: &[(f64, Measurements)]| {
+                window_means(&column(h, |m| m.sides[s].span_tensions[k]), 10)
+            };
+            let (a, b) = (t(&rk4), t(&symplectic));
+            let rel = rms_diff(&a, &b) / common::mean(&a);
+            assert!(
+                rel < 0.05,
+                "side {s}, span {}: tensions differ by {:.1} % RMS",
+                k + 1,
+                100.0 * rel
+            );
+        }
+    }
+}
+
+#[test]
+fn schemes_agree_on_the_obstacle_course() {
+    schemes_agree(&ScenarioSpec::obstacles(), 10.0);
+}
+
+#[test]
+fn schemes_agree_on_a_class_d_road_at_20_kmh() {
+    let spec = ScenarioSpec::Iso8608 {
+        class: RoadClass::D,
+        speed_kmh: 20.0,
+        length: 40.0,
+        seed: 3,
+    };
+    schemes_agree(&spec, 60.0);
+}
+
+/// Idler-angle (rad) and joint-0 bushing tension (N) histories, every 10 ms,
+/// of a 0.5 s drive from rest on flat road under a constant 8 kN m on each
+/// sprocket, with the tensioners locked. (A constant input, not the speed
+/// controller: a controller sampled at the physics rate is itself a
+/// first-order discretisation and would cap every scheme's order.)
+const DURATION: f64 = 0.5;
+
+fn constant_torque_drive(scheme: Scheme, h: f64) -> (Vec<f64>, Vec<f64>) {
+    // One start for every step: the settled state of the 1e-4 s vehicle.
+    let road = Arc::new(road::flat(100.0).unwrap());
+    let reference = Arc::new(Vehicle::new(params(Scheme::Symplectic, 1e-4)).unwrap());
+    let y = settle::place(&reference, &road, 10.0).unwrap();
+    let vehicle = Arc::new(Vehicle::new(params(scheme, h)).unwrap());
+    let mut sim = Sim::new(vehicle.clone(), road.clone(), y).unwrap();
+    let inputs = Inputs {
+        drive_torque: [8e3; 2],
+        ..Inputs::default()
+    };
+    let per = (0.01 / h).round() as usize;
+    let (mut idler, mut tension) = (Vec::new(), Vec::new());
+    for k in 0..=(DURATION / h).round() as usize {
+        if k % per == 0 {
+            let (dy, probe) = sim.probe(&inputs);
+            let m = vehicle.measure(sim.state(), &dy, &probe);
+            idler.push(m.sides[0].idler_angle);
+            tension.push(probe.bushing_force[0][0].norm());
+        }
+        sim.step(&inputs).unwrap();
+    }
+    (idler, tension)
+}
+
+#[test]
+fn step_halving_converges() {
+    // Differences between runs at h and h/2, then h/2 and h/4, over 0.5 s.
+    let differences = |scheme: Scheme| {
+        let runs: Vec<_> = [1e-4, 5e-5, 2.5e-5]
+            .iter()
+            .map(|&h| constant_torque_drive(scheme, h))
+            .collect();
+        let d = |a: usize, b: usize| {
+            (
+                rms_diff(&runs[a].0, &runs[b].0),
+                rms_diff(&runs[a].1, &runs[b].1),
+            )
+        };
+        (d(0, 1), d(1, 2))
+    };
+    // RK4: a scheme of order p cuts the difference by about 2^p per halving.
+    // Contacts switching on and off are not smooth, so it keeps less than
+    // its fourth order; measured about 2 (idler) and 4 (joint tension).
+    let ((idler_1, tension_1), (idler_2, tension_2)) = differences(Scheme::Rk4);
+    eprintln!(
+        "RK4: idler {idler_1:.3e} → {idler_2:.3e} rad, joint tension {tension_1:.1} → {tension_2:.1} N"
+    );
+    assert!(
+        idler_1 / idler_2 > 1.6,
+        "RK4 idler-angle differences {idler_1} then {idler_2}"
+    );
+    assert!(
+        tension_1 / tension_2 > 1.6,
+        "RK4 tension differences {tension_1} then {tension_2}"
+    );
+    // Semi-implicit Euler keeps the amplitude of the stiff chain modes
+    // (shoes rocking on their contacts, ~4500 rad/s) but not their phase:
+    // at h = 1e-4 s their phase drifts by many radians in 0.5 s, and only
+    // below about 2e-5 s does it fall under one, so its pointwise histories
+    // do not yet converge at these steps. They stay close: within 0.1 % of
+    // the idler's travel and of the joint's tension.
+    let ((idler_1, tension_1), (idler_2, tension_2)) = differences(Scheme::Symplectic);
+    eprintln!(
+        "semi-implicit Euler: idler {idler_1:.3e} → {idler_2:.3e} rad, joint tension {tension_1:.1} → {tension_2:.1} N"
+    );
+    for (idler, tension) in [(idler_1, tension_1), (idler_2, tension_2)] {
+        assert!(
+            idler < 1e-5,
+            "semi-implicit Euler idler-angle difference {idler} rad"
+        );
+        assert!(
+            tension < 50.0,
+            "semi-implicit Euler joint-tension difference {tension} N"
+        );
+    }
+}
+
+#[test]
+fn traction_reaches_and_holds_30_kmh_on_flat_ground() {
+    let spec = ScenarioSpec::Flat {
+        speed_kmh: 30.0,
+        duration: 8.0,
+    };
+    let history = drive(params(Scheme::Symplectic, 1e-4), &spec, 0.01, 8.0);
+    for (t, m) in history.iter().filter(|(t, _)| *t >= 5.0) {
+        let kmh = m.speed * 3.6;
+        assert!((kmh - 30.0).abs() < 0.5, "{kmh} km/h at t = {t} s");
+        for s in &m.sides {
+            assert!(
+                s.wheel_contact.iter().all(|&c| c),
+                "a road wheel off the track at t = {t}: {:?}",
+                s.wheel_gaps
+            );
+        }
+    }
+}
+
+#[test]
+fn the_obstacles_and_a_rough_road_at_40_kmh_run_to_the_end() {
+    for spec in [ScenarioSpec::obstacles(), ScenarioSpec::class_d(40.0, 2)] {
+        let mut run = Run::new(params(Scheme::Symplectic, 1e-4), &spec).unwrap();
+        while !run.finished() {
+            run.step()
+                .unwrap_or_else(|e| panic!("{}: {e}", run.scenario().name));
+        }
+        let m = run.measure();
+        assert!(m.speed.is_finite() && m.sides.iter().all(|s| s.envelope_length.is_finite()));
+        assert!(run.sim().state().iter().all(|x| x.is_finite()));
+    }
+}
+
+#[test]
+fn the_same_run_twice_is_bit_identical() {
+    let spec = ScenarioSpec::obstacles();
+    let states: Vec<Vec<u64>> = (0..2)
+        .map(|_| {
+            let mut run = Run::new(params(Scheme::Symplectic, 1e-4), &spec).unwrap();
+            for _ in 0..5000 {
+                run.step().unwrap();
+            }
+            run.sim().state().iter().map(|x| x.to_bits()).collect()
+        })
+        .collect();
+    assert_eq!(states[0], states[1]);
+}
