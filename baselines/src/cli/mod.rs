@@ -3,6 +3,7 @@
 use clap::{Parser, Subcommand};
 
 mod envelope;
+mod render;
 mod road;
 mod run;
 mod scenario_args;
@@ -27,6 +28,9 @@ enum Command {
     /// Drive a scenario with the multibody vehicle and log it (CSV, one row per 0.01 s).
     #[command(allow_negative_numbers = true)]
     Run(run::Args),
+    /// Drive a scenario to a time and draw both track systems (PNG).
+    #[command(allow_negative_numbers = true)]
+    Render(render::Args),
     /// The static solve: tune preloads and e so the vehicle rests at its design targets.
     #[command(name = "static", allow_negative_numbers = true)]
     Static(static_solve::Args),
@@ -39,6 +43,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Road(args) => road::run(args),
         Command::Static(args) => static_solve::run(args),
         Command::Run(args) => run::run(args),
+        Command::Render(args) => render::run(args),
     }
 }
 

@@ -24,6 +24,7 @@ mod forces;
 pub mod measure;
 mod placement;
 pub mod run;
+mod scene;
 pub mod settle;
 mod sim;
 
