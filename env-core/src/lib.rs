@@ -17,6 +17,7 @@
 
 pub mod envelope;
 pub mod error;
+pub mod fastmath;
 pub mod hydraulics;
 pub mod integrate;
 pub mod params;

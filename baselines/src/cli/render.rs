@@ -28,12 +28,19 @@ pub struct Args {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     if !(args.time.is_finite() && args.time >= 0.0) {
-        bail!("--time = {}: must be a non-negative number of seconds", args.time);
+        bail!(
+            "--time = {}: must be a non-negative number of seconds",
+            args.time
+        );
     }
     let spec = args.scenario.spec();
     let mut run = Run::new(args.scenario.params()?, &spec).context("cannot start the run")?;
     if args.time > run.scenario().duration {
-        bail!("--time = {} s is past the scenario's end at {} s", args.time, run.scenario().duration);
+        bail!(
+            "--time = {} s is past the scenario's end at {} s",
+            args.time,
+            run.scenario().duration
+        );
     }
     while run.sim().time() < args.time - 1e-9 {
         run.step().context("the simulation failed")?;
@@ -46,6 +53,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let scene = sim.vehicle().scene(sim.state(), sim.road(), &probe, title);
     let image = render::render(&scene, args.width, args.height)?;
     let png = image.to_png()?;
-    std::fs::write(&args.png, png).with_context(|| format!("cannot write {}", args.png.display()))?;
+    std::fs::write(&args.png, png)
+        .with_context(|| format!("cannot write {}", args.png.display()))?;
     Ok(())
 }

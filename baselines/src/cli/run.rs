@@ -52,6 +52,7 @@ fn header() -> String {
             format!("T_lower_N_{side}"),
             format!("chain_m_{side}"),
             format!("engaged_pins_{side}"),
+            format!("pins_on_tips_{side}"),
             format!("peel_off_{side}"),
             format!("derailed_{side}"),
         ]);
@@ -75,6 +76,7 @@ fn row(t: f64, m: &Measurements) -> String {
             s.lower_tension.to_string(),
             s.chain_length.to_string(),
             s.engaged_pins.to_string(),
+            s.pins_on_tips.to_string(),
             u8::from(s.peel_off).to_string(),
             u8::from(s.derailed).to_string(),
         ]);

@@ -53,9 +53,10 @@ pub struct Candidates {
 /// Fraction of the settling damping applied to the hull's x.
 const ROLLING_RELAX_FRACTION: f64 = 0.15;
 
-/// Extra slack when gathering candidates (m): more than anything moves
-/// between refreshes.
-const CANDIDATE_MARGIN: f64 = 0.15;
+/// Extra slack when gathering candidates (m): more than a shoe moves relative
+/// to a wheel between refreshes (at 80 km/h and the default 20-step refresh,
+/// 22 m/s × 2 ms = 4.4 cm).
+const CANDIDATE_MARGIN: f64 = 0.06;
 
 /// What a force evaluation can report besides the accelerations.
 #[derive(Debug, Clone, Default)]
@@ -88,6 +89,8 @@ pub struct Probe {
 pub struct Scratch {
     cos: Vec<f64>,
     sin: Vec<f64>,
+    /// Per joint: bushing force x, z (N) and torsional torque (N m).
+    joints: [Vec<f64>; 3],
     force: Vec<f64>,
 }
 
@@ -247,6 +250,7 @@ impl Vehicle {
                 road,
                 candidates,
                 scratch_trig(&mut scratch.cos, &mut scratch.sin, layout.shoes),
+                scratch_joints(&mut scratch.joints, layout.shoes),
                 force,
                 probe,
             );
@@ -262,6 +266,15 @@ impl Vehicle {
         // critically rather than heavily, or settling crawls.
         dy[nq + HULL_X] += (1.0 - ROLLING_RELAX_FRACTION) * relax * v[HULL_X];
     }
+}
+
+/// Hands out the per-joint buffers, sized for `n` joints.
+fn scratch_joints(joints: &mut [Vec<f64>; 3], n: usize) -> [&mut [f64]; 3] {
+    let [x, z, t] = joints;
+    for b in [&mut *x, &mut *z, &mut *t] {
+        b.resize(n, 0.0);
+    }
+    [x.as_mut_slice(), z.as_mut_slice(), t.as_mut_slice()]
 }
 
 /// Hands out the per-shoe trig buffers, sized for `n` shoes.
@@ -289,6 +302,7 @@ impl Vehicle {
         road: &Road,
         candidates: &Candidates,
         (cos, sin): (&mut [f64], &mut [f64]),
+        joints: [&mut [f64]; 3],
         force: &mut [f64],
         mut probe: Option<&mut Probe>,
     ) {
@@ -298,9 +312,7 @@ impl Vehicle {
         let n = layout.shoes;
         let [sx, sz, sa] = layout.shoes(side);
         let half_pitch = 0.5 * p.track.pitch;
-        for i in 0..n {
-            (sin[i], cos[i]) = q[sa + i].sin_cos();
-        }
+        crate::fastmath::sin_cos_slice(&q[sa..sa + n], sin, cos);
         let shoe = |i: usize| [sx + i, sz + i, sa + i];
         let centre = |i: usize| V2::new(q[sx + i], q[sz + i]);
         let velocity = |i: usize| V2::new(v[sx + i], v[sz + i]);
@@ -311,9 +323,9 @@ impl Vehicle {
         // their relative angle (torsional). Angles run continuously round
         // the loop, so the closing joint spans one turn more.
         let tr = &p.track;
-        if let Some(pr) = probe.as_deref_mut() {
-            pr.bushing_force[s].clear();
-        }
+        // First every joint's force and torque (no scatter, so it
+        // vectorises), then each shoe gathers its two joints.
+        let [jx, jz, jt] = joints;
         for i in 0..n {
             let j = if i + 1 == n { 0 } else { i + 1 };
             let ri = half_pitch * V2::new(cos[i], sin[i]);
@@ -321,16 +333,24 @@ impl Vehicle {
             let d = (centre(j) + rj) - (centre(i) + ri);
             let dv = point_velocity(j, rj) - point_velocity(i, ri);
             let f = tr.bushing_stiffness * d + tr.bushing_damping * dv;
-            push_body(force, shoe(i), ri, f);
-            push_body(force, shoe(j), rj, -f);
+            jx[i] = f.x;
+            jz[i] = f.y;
             let turn = if j == 0 { TAU } else { 0.0 };
-            let torque = tr.bushing_torsion_stiffness * (q[sa + j] + turn - q[sa + i])
+            jt[i] = tr.bushing_torsion_stiffness * (q[sa + j] + turn - q[sa + i])
                 + tr.bushing_torsion_damping * (v[sa + j] - v[sa + i]);
-            force[sa + i] += torque;
-            force[sa + j] -= torque;
-            if let Some(pr) = probe.as_deref_mut() {
-                pr.bushing_force[s].push(f);
-            }
+        }
+        for i in 0..n {
+            // Joint i pulls shoe i's front pin; joint i−1 pulls its rear pin back.
+            let k = if i == 0 { n - 1 } else { i - 1 };
+            force[sx + i] += jx[i] - jx[k];
+            force[sz + i] += jz[i] - jz[k];
+            // Torque about the centre: front pin at +p/2 t, rear at −p/2 t.
+            let (fx, fz) = (jx[i] + jx[k], jz[i] + jz[k]);
+            force[sa + i] += half_pitch * (cos[i] * fz - sin[i] * fx) + jt[i] - jt[k];
+        }
+        if let Some(pr) = probe.as_deref_mut() {
+            pr.bushing_force[s].clear();
+            pr.bushing_force[s].extend(jx.iter().zip(jz.iter()).map(|(x, z)| V2::new(*x, *z)));
         }
 
         self.road_arm_forces(side, frame, q, v, force);
@@ -701,7 +721,7 @@ impl Vehicle {
             track_torque -= cross(r, f);
             push_hull(force, frame, hub_r, -f);
         }
-        if let Some(pr) = probe.as_deref_mut() {
+        if let Some(pr) = probe {
             pr.engaged_pins[s] = engaged;
             pr.pins_on_tips[s] = on_tips;
             pr.sprocket_torque[s] = track_torque;
@@ -770,7 +790,7 @@ impl Vehicle {
                 }
             }
         }
-        if let Some(pr) = probe.as_deref_mut() {
+        if let Some(pr) = probe {
             pr.ground_force[s] = total;
         }
     }

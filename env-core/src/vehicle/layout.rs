@@ -34,7 +34,7 @@ impl Layout {
         HULL_DOF + 2 * self.side_dof()
     }
     /// Length of the whole state y.
-    pub const fn len(self) -> usize {
+    pub const fn state_len(self) -> usize {
         2 * self.nq() + 4
     }
     /// Start of `side`'s block in q.

@@ -67,13 +67,17 @@ pub struct SideMeasurements {
     pub idler_gap: f64,
     /// Pins seated in a sprocket tooth gap.
     pub engaged_pins: usize,
+    /// Pins riding on a tooth tip instead of in a gap: the sprocket has
+    /// lost engagement there (a tooth disengagement).
+    pub pins_on_tips: usize,
     /// Torque the track puts on the sprocket (N m).
     pub sprocket_torque: f64,
     /// Peel-off: some road wheel is out of contact with the track.
     pub peel_off: bool,
     /// Derailment: a road wheel or the idler has lifted off the track by more
     /// than the guide horns' height (`contact.derail_gap`), so that nothing
-    /// holds the track on the wheels sideways.
+    /// holds the track on the wheels sideways (the planar model cannot show
+    /// the sideways slip itself).
     pub derailed: bool,
     /// Ground force on this track, (x, z) (N).
     pub ground_force: [f64; 2],
@@ -245,6 +249,7 @@ impl Vehicle {
             wheel_contact,
             idler_gap,
             engaged_pins: probe.engaged_pins[s],
+            pins_on_tips: probe.pins_on_tips[s],
             sprocket_torque: probe.sprocket_torque[s],
             peel_off: wheel_contact.iter().any(|c| !c),
             derailed: wheel_gaps.iter().any(|g| *g > derail) || idler_gap > derail,

@@ -109,7 +109,7 @@ pub fn design_state(
     let layout = vehicle.layout();
     let p = vehicle.params();
     let nq = layout.nq();
-    let mut y = vec![0.0; layout.len()];
+    let mut y = vec![0.0; layout.state_len()];
     let com = V2::new(p.hull.centre_of_mass[0], p.hull.centre_of_mass[1]);
     // World = design side frame shifted by x; the hull is level.
     let shift = V2::new(x, 0.0);

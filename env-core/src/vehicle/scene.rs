@@ -13,7 +13,14 @@ use crate::running_gear::ROAD_WHEELS;
 type V2 = Vector2<f64>;
 
 /// The hull's side outline in the design frame (m): belly, glacis, roof.
-const HULL_OUTLINE: [[f64; 2]; 6] = [[-3.6, 0.72], [3.0, 0.72], [3.75, 1.30], [3.3, 1.95], [-3.5, 2.0], [-3.75, 1.35]];
+const HULL_OUTLINE: [[f64; 2]; 6] = [
+    [-3.6, 0.72],
+    [3.0, 0.72],
+    [3.75, 1.30],
+    [3.3, 1.95],
+    [-3.5, 2.0],
+    [-3.75, 1.35],
+];
 
 impl Vehicle {
     /// The side view of state `y` on `road`, whose force evaluation gave
@@ -38,7 +45,10 @@ impl Vehicle {
             let world = |v: V2| [v.x, v.y];
             let mut scene = SideScene {
                 label: format!("{side:?}").to_lowercase(),
-                hull_outline: HULL_OUTLINE.iter().map(|c| hull(V2::new(c[0], c[1]))).collect(),
+                hull_outline: HULL_OUTLINE
+                    .iter()
+                    .map(|c| hull(V2::new(c[0], c[1])))
+                    .collect(),
                 ..SideScene::default()
             };
             let [ax, az, aa] = layout.arms(side);
@@ -46,7 +56,10 @@ impl Vehicle {
             for k in 0..ROAD_WHEELS {
                 let dir = V2::new(q[aa + k].cos(), q[aa + k].sin());
                 let c = V2::new(q[ax + k], q[az + k]);
-                let (pivot, wheel) = (c - arm.pivot_to_cm * dir, c + (arm.length - arm.pivot_to_cm) * dir);
+                let (pivot, wheel) = (
+                    c - arm.pivot_to_cm * dir,
+                    c + (arm.length - arm.pivot_to_cm) * dir,
+                );
                 scene.arms.push((world(pivot), world(wheel)));
                 scene.wheels.push(WheelGlyph {
                     centre: world(wheel),
@@ -67,7 +80,10 @@ impl Vehicle {
                 kind: WheelKind::Idler,
                 in_contact: probe.wheel_gap[s][IDLER_CIRCLE] < CONTACT_GAP,
             });
-            scene.cylinder = Some((hull(p.tensioner.hull_hinge()), world(pivot + p.tensioner.arm_length * dir)));
+            scene.cylinder = Some((
+                hull(p.tensioner.hull_hinge()),
+                world(pivot + p.tensioner.arm_length * dir),
+            ));
             scene.wheels.push(WheelGlyph {
                 centre: hull(self.sprocket_centre + com),
                 radius: p.running_gear.sprocket_radius,

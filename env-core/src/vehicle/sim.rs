@@ -48,7 +48,7 @@ pub struct Sim {
 impl Sim {
     /// A simulation from state `y` at time zero.
     pub fn new(vehicle: Arc<Vehicle>, road: Arc<Road>, y: Vec<f64>) -> Result<Self, SimError> {
-        let expected = vehicle.layout().len();
+        let expected = vehicle.layout().state_len();
         if y.len() != expected {
             return Err(SimError::StateLength {
                 got: y.len(),
@@ -93,12 +93,6 @@ impl Sim {
     /// Sets the settling damping (1/s).
     pub fn set_relax(&mut self, relax: f64) {
         self.relax = relax;
-    }
-
-    /// Mutable access to the state, for placement and settling.
-    pub(crate) fn state_mut(&mut self) -> &mut Vec<f64> {
-        self.steps = 0; // forces a candidate refresh
-        &mut self.y
     }
 
     /// Advances one step of the configured scheme, holding `inputs`.
