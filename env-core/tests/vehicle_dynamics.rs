@@ -64,11 +64,11 @@ fn schemes_agree_on_a_class_d_road_at_20_kmh() {
 }
 
 /// Idler-angle (rad) and joint-0 bushing tension (N) histories, every 10 ms,
-/// of a 0.5 s drive from rest on flat road under a constant 8 kN m on each
+/// of a 0.25 s drive from rest on flat road under a constant 8 kN m on each
 /// sprocket, with the tensioners locked. (A constant input, not the speed
 /// controller: a controller sampled at the physics rate is itself a
 /// first-order discretisation and would cap every scheme's order.)
-const DURATION: f64 = 0.5;
+const DURATION: f64 = 0.25;
 
 fn constant_torque_drive(scheme: Scheme, h: f64) -> (Vec<f64>, Vec<f64>) {
     // One start for every step: the settled state of the 1e-4 s vehicle.
@@ -97,8 +97,13 @@ fn constant_torque_drive(scheme: Scheme, h: f64) -> (Vec<f64>, Vec<f64>) {
 
 #[test]
 fn step_halving_converges() {
-    // Differences between runs at h and h/2, then h/2 and h/4, over 0.5 s.
-    let differences = |scheme: Scheme| {
+    // Differences between runs at h and h/2, then h/2 and h/4, over the
+    // first 0.25 s of a drive from rest. A scheme of order p cuts them by
+    // about 2^p per halving: semi-implicit Euler is first order, RK4 fourth
+    // (kept below 16 by the contacts' kinks). Over longer runs contacts
+    // switching on and off make the histories sensitive to rounding, and the
+    // differences stop shrinking for either scheme.
+    for (scheme, min_ratio) in [(Scheme::Symplectic, 1.6), (Scheme::Rk4, 4.0)] {
         let runs: Vec<_> = [1e-4, 5e-5, 2.5e-5]
             .iter()
             .map(|&h| constant_torque_drive(scheme, h))
@@ -109,41 +114,17 @@ fn step_halving_converges() {
                 rms_diff(&runs[a].1, &runs[b].1),
             )
         };
-        (d(0, 1), d(1, 2))
-    };
-    // RK4: a scheme of order p cuts the difference by about 2^p per halving.
-    // Contacts switching on and off are not smooth, so it keeps less than
-    // its fourth order; measured about 2 (idler) and 4 (joint tension).
-    let ((idler_1, tension_1), (idler_2, tension_2)) = differences(Scheme::Rk4);
-    eprintln!(
-        "RK4: idler {idler_1:.3e} → {idler_2:.3e} rad, joint tension {tension_1:.1} → {tension_2:.1} N"
-    );
-    assert!(
-        idler_1 / idler_2 > 1.6,
-        "RK4 idler-angle differences {idler_1} then {idler_2}"
-    );
-    assert!(
-        tension_1 / tension_2 > 1.6,
-        "RK4 tension differences {tension_1} then {tension_2}"
-    );
-    // Semi-implicit Euler keeps the amplitude of the stiff chain modes
-    // (shoes rocking on their contacts, ~4500 rad/s) but not their phase:
-    // at h = 1e-4 s their phase drifts by many radians in 0.5 s, and only
-    // below about 2e-5 s does it fall under one, so its pointwise histories
-    // do not yet converge at these steps. They stay close: within 0.1 % of
-    // the idler's travel and of the joint's tension.
-    let ((idler_1, tension_1), (idler_2, tension_2)) = differences(Scheme::Symplectic);
-    eprintln!(
-        "semi-implicit Euler: idler {idler_1:.3e} → {idler_2:.3e} rad, joint tension {tension_1:.1} → {tension_2:.1} N"
-    );
-    for (idler, tension) in [(idler_1, tension_1), (idler_2, tension_2)] {
-        assert!(
-            idler < 1e-5,
-            "semi-implicit Euler idler-angle difference {idler} rad"
+        let ((idler_1, tension_1), (idler_2, tension_2)) = (d(0, 1), d(1, 2));
+        eprintln!(
+            "{scheme:?}: idler {idler_1:.3e} → {idler_2:.3e} rad, joint tension {tension_1:.3e} → {tension_2:.3e} N"
         );
         assert!(
-            tension < 50.0,
-            "semi-implicit Euler joint-tension difference {tension} N"
+            idler_1 / idler_2 > min_ratio,
+            "{scheme:?}: idler-angle differences {idler_1} then {idler_2}"
+        );
+        assert!(
+            tension_1 / tension_2 > min_ratio,
+            "{scheme:?}: tension differences {tension_1} then {tension_2}"
         );
     }
 }
