@@ -5,7 +5,6 @@ mod common;
 use std::sync::Arc;
 
 use env_core::road;
-use env_core::vehicle::drive::Brake;
 use env_core::vehicle::settle;
 use env_core::vehicle::{Inputs, SIDES, Sim};
 
@@ -67,7 +66,7 @@ fn settled_vehicle_stays_put_for_a_second() {
     .unwrap();
     let layout = vehicle.layout();
     let h = vehicle.params().integration.step;
-    let brake = Brake::set(layout, &y0);
+    let brake = settle::parking_brake(&vehicle, &y0).unwrap();
     let mut worst: f64 = 0.0;
     let translational: Vec<usize> = {
         let mut v = vec![0, 1];

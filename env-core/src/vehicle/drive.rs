@@ -63,6 +63,17 @@ impl Brake {
         }
     }
 
+    /// Sets the brake at state `y` already holding `torques` (N m, the drive
+    /// torques each sprocket needs to stay put), so that it holds from the
+    /// first step.
+    pub fn holding(layout: Layout, y: &[f64], torques: [f64; 2]) -> Self {
+        let mut brake = Self::set(layout, y);
+        for (held, torque) in brake.held.iter_mut().zip(torques) {
+            *held -= torque / BRAKE_STIFFNESS;
+        }
+        brake
+    }
+
     /// The drive torques (N m, positive forward) that hold the sprockets.
     pub fn torques(&self, layout: Layout, y: &[f64]) -> [f64; 2] {
         let nq = layout.nq();

@@ -53,10 +53,10 @@ pub struct Candidates {
 /// Fraction of the settling damping applied to the hull's x.
 const ROLLING_RELAX_FRACTION: f64 = 0.15;
 
-/// Extra slack when gathering candidates (m): more than a shoe moves relative
-/// to a wheel between refreshes (at 80 km/h and the default 20-step refresh,
-/// 22 m/s × 2 ms = 4.4 cm).
-const CANDIDATE_MARGIN: f64 = 0.06;
+/// Extra slack when gathering candidates (m): well over what a shoe moves
+/// relative to a wheel between refreshes (at 80 km/h and the default
+/// 20-step refresh, 22 m/s × 2 ms = 4.4 cm).
+const CANDIDATE_MARGIN: f64 = 0.15;
 
 /// What a force evaluation can report besides the accelerations.
 #[derive(Debug, Clone, Default)]

@@ -260,6 +260,24 @@ fn lift_all(vehicle: &Vehicle, y: &mut [f64], dz: f64) {
     }
 }
 
+/// The parking brake that holds `vehicle` at the settled state `y` on flat
+/// ground: the chain's cogging presses on the sprockets, and the brake takes
+/// that torque from the first step.
+pub fn parking_brake(vehicle: &Arc<Vehicle>, y: &[f64]) -> Result<Brake, SettleError> {
+    let road = Arc::new(road::flat(1000.0)?);
+    let mut sim = Sim::new(vehicle.clone(), road, y.to_vec())?;
+    let (dy, _) = sim.probe(&Inputs::default());
+    let layout = vehicle.layout();
+    let nq = layout.nq();
+    // With no drive, the sprocket's net torque is the track's; the drive must
+    // supply its opposite (it enters the sprocket with a minus sign).
+    let torques = SIDES.map(|side| {
+        let spin = layout.sprocket(side);
+        dy[nq + spin] * vehicle.mass[spin]
+    });
+    Ok(Brake::holding(layout, y, torques))
+}
+
 /// What the static solve found.
 #[derive(Debug, Clone, Serialize)]
 pub struct TuneReport {
