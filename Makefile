@@ -40,7 +40,10 @@ demo: build
 	./target/release/tensiongym-sim envelope
 	./target/release/tensiongym-sim road --class D --length 200 --dx 0.05 --seed 1 --csv $(OUT)/road_class_d.csv
 	./target/release/tensiongym-sim road --profile obstacles --dx 0.01 --csv $(OUT)/road_obstacles.csv
-	@echo "wrote $(OUT)/road_class_d.csv and $(OUT)/road_obstacles.csv"
+	./target/release/tensiongym-sim run --scenario obstacles --tensioner locked --csv $(OUT)/obstacles_locked.csv --json
+	./target/release/tensiongym-sim render --scenario obstacles --time 5.5 --png $(OUT)/obstacles_5.5s.png
+	./target/release/tensiongym-sim render --scenario obstacles --time 6.6 --png $(OUT)/obstacles_6.6s.png
+	@echo "wrote road profiles, the obstacle-course log and two side views to $(OUT)/"
 
 clean:
 	$(CARGO) clean
