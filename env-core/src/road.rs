@@ -22,6 +22,8 @@ use crate::error::{self, ParamError};
 pub struct Profile {
     /// Grid spacing (m).
     dx: f64,
+    /// 1 / dx (1/m), so a query multiplies instead of dividing.
+    inverse_dx: f64,
     /// Heights at x = i·dx (m).
     heights: Vec<f64>,
 }
@@ -29,7 +31,11 @@ pub struct Profile {
 impl Profile {
     fn new(dx: f64, heights: Vec<f64>) -> Self {
         debug_assert!(heights.len() >= 2 && dx > 0.0);
-        Self { dx, heights }
+        Self {
+            dx,
+            inverse_dx: 1.0 / dx,
+            heights,
+        }
     }
 
     /// Grid spacing (m).
@@ -44,10 +50,12 @@ impl Profile {
 
     /// Height (m) and slope dh/dx at `x` (m). Between grid points the height
     /// is interpolated linearly and the slope is that of the segment; outside
-    /// the table the end height continues with zero slope.
+    /// the table the end height continues with zero slope. (Positions are
+    /// found by multiplying by 1/dx, so a point on a grid line may be placed
+    /// in the segment on either side of it: the height is the same.)
     #[inline]
     pub fn sample(&self, x: f64) -> (f64, f64) {
-        let u = x / self.dx;
+        let u = x * self.inverse_dx;
         let last = self.heights.len() - 1;
         if u.is_nan() || u <= 0.0 {
             return (self.heights[0], 0.0);
@@ -58,7 +66,7 @@ impl Profile {
         }
         let (h0, h1) = (self.heights[i], self.heights[i + 1]);
         let t = u - i as f64;
-        (h0 + t * (h1 - h0), (h1 - h0) / self.dx)
+        (h0 + t * (h1 - h0), (h1 - h0) * self.inverse_dx)
     }
 
     /// Height at `x` (m).

@@ -751,6 +751,7 @@ impl Vehicle {
         let profile = road.side(side);
         let [sx, sz, sa] = layout.shoes(side);
         let mut total = V2::zeros();
+        let inverse_regularisation = 1.0 / c.friction_regularisation;
         for &k in &candidates.ground_shoes[s] {
             let i = k as usize;
             let t = V2::new(cos[i], sin[i]);
@@ -765,28 +766,22 @@ impl Vehicle {
                 if below <= 0.0 {
                     continue;
                 }
-                let norm = (1.0 + slope * slope).sqrt();
-                let normal = V2::new(-slope, 1.0) / norm;
-                let tangent = V2::new(1.0, slope) / norm;
+                let inverse_norm = 1.0 / (1.0 + slope * slope).sqrt();
+                let normal = V2::new(-slope, 1.0) * inverse_norm;
+                let tangent = V2::new(1.0, slope) * inverse_norm;
+                let depth = below * inverse_norm;
                 let point_velocity = velocity + v[sa + i] * perp(r);
                 let closing = -point_velocity.dot(&normal);
-                let f_n = penalty(
-                    c.ground_stiffness,
-                    self.ground_damping,
-                    below / norm,
-                    closing,
-                );
+                let f_n = penalty(c.ground_stiffness, self.ground_damping, depth, closing);
+                // −μ F_n clamp(v / v_reg), with the slope μ F_n / v_reg capped.
                 let coulomb = c.friction * f_n;
-                let regularisation = c
-                    .friction_regularisation
-                    .max(coulomb / c.friction_max_slope);
-                let slip = point_velocity.dot(&tangent) / regularisation;
-                let f_t = -coulomb * slip.clamp(-1.0, 1.0);
+                let slope_at_zero = (coulomb * inverse_regularisation).min(c.friction_max_slope);
+                let f_t = -(point_velocity.dot(&tangent) * slope_at_zero).clamp(-coulomb, coulomb);
                 let f = f_n * normal + f_t * tangent;
                 push_body(force, [sx + i, sz + i, sa + i], r, f);
                 total += f;
                 if let Some(pr) = probe.as_deref_mut() {
-                    pr.contact_energy += 0.5 * c.ground_stiffness * (below / norm).powi(2);
+                    pr.contact_energy += 0.5 * c.ground_stiffness * depth * depth;
                 }
             }
         }
