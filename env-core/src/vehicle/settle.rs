@@ -194,19 +194,7 @@ pub fn place(vehicle: &Arc<Vehicle>, road: &Arc<Road>, x: f64) -> Result<Vec<f64
     let base = settled(vehicle)?;
     let layout = vehicle.layout();
     let mut y = base.to_vec();
-    let dx = x - base[HULL_X];
-    y[HULL_X] += dx;
-    for side in SIDES {
-        let [sx, _, _] = layout.shoes(side);
-        for i in 0..layout.shoes {
-            y[sx + i] += dx;
-        }
-        let [ax, _, _] = layout.arms(side);
-        for k in 0..crate::running_gear::ROAD_WHEELS {
-            y[ax + k] += dx;
-        }
-        y[layout.idler(side)[0]] += dx;
-    }
+    translate(vehicle, &mut y, x - base[HULL_X], 0.0);
     let reach = 4.0; // m either side of the centre of mass: past both ends of the track
     let mut uneven = 0.0f64;
     for side in SIDES {
@@ -229,7 +217,7 @@ pub fn place(vehicle: &Arc<Vehicle>, road: &Arc<Road>, x: f64) -> Result<Vec<f64
         })
         .fold(f64::NEG_INFINITY, f64::max)
         .max(0.0);
-    lift_all(vehicle, &mut y, lift + 0.01);
+    translate(vehicle, &mut y, 0.0, lift + 0.01);
     let mut sim = Sim::new(vehicle.clone(), road.clone(), y)?;
     sim.set_relax(RELAX);
     let nq = layout.nq();
@@ -243,20 +231,21 @@ pub fn place(vehicle: &Arc<Vehicle>, road: &Arc<Road>, x: f64) -> Result<Vec<f64
     Ok(y)
 }
 
-/// Raises every body by `dz` (m).
-fn lift_all(vehicle: &Vehicle, y: &mut [f64], dz: f64) {
+/// Moves every body by (`dx`, `dz`) (m).
+fn translate(vehicle: &Vehicle, y: &mut [f64], dx: f64, dz: f64) {
     let layout = vehicle.layout();
+    y[HULL_X] += dx;
     y[HULL_Z] += dz;
     for side in SIDES {
-        let [_, sz, _] = layout.shoes(side);
-        for i in 0..layout.shoes {
-            y[sz + i] += dz;
+        let [sx, sz, _] = layout.shoes(side);
+        let [ax, az, _] = layout.arms(side);
+        let [ix, iz, _] = layout.idler(side);
+        let xs = (sx..sx + layout.shoes).chain(ax..ax + crate::running_gear::ROAD_WHEELS).chain([ix]);
+        let zs = (sz..sz + layout.shoes).chain(az..az + crate::running_gear::ROAD_WHEELS).chain([iz]);
+        for (i, k) in xs.zip(zs) {
+            y[i] += dx;
+            y[k] += dz;
         }
-        let [_, az, _] = layout.arms(side);
-        for k in 0..crate::running_gear::ROAD_WHEELS {
-            y[az + k] += dz;
-        }
-        y[layout.idler(side)[1]] += dz;
     }
 }
 
