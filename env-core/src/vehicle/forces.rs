@@ -326,27 +326,43 @@ impl Vehicle {
         // First every joint's force and torque (no scatter, so it
         // vectorises), then each shoe gathers its two joints.
         let [jx, jz, jt] = joints;
+        // Per-coordinate slices of length n, so the loops index without
+        // bounds checks and vectorise.
+        let (x, z, a) = (&q[sx..sx + n], &q[sz..sz + n], &q[sa..sa + n]);
+        let (vx, vz, va) = (&v[sx..sx + n], &v[sz..sz + n], &v[sa..sa + n]);
+        let (cs, sn) = (&cos[..n], &sin[..n]);
+        let (jx, jz, jt) = (&mut jx[..n], &mut jz[..n], &mut jt[..n]);
+        let (k_r, c_r) = (tr.bushing_stiffness, tr.bushing_damping);
+        let (k_t, c_t) = (tr.bushing_torsion_stiffness, tr.bushing_torsion_damping);
         for i in 0..n {
             let j = if i + 1 == n { 0 } else { i + 1 };
-            let ri = half_pitch * V2::new(cos[i], sin[i]);
-            let rj = -half_pitch * V2::new(cos[j], sin[j]);
-            let d = (centre(j) + rj) - (centre(i) + ri);
-            let dv = point_velocity(j, rj) - point_velocity(i, ri);
-            let f = tr.bushing_stiffness * d + tr.bushing_damping * dv;
-            jx[i] = f.x;
-            jz[i] = f.y;
+            // Front pin of i at c_i + p/2 t_i, rear pin of j at c_j − p/2 t_j;
+            // a point at offset r moves at v + ω perp(r).
+            let (rix, riz) = (half_pitch * cs[i], half_pitch * sn[i]);
+            let (rjx, rjz) = (half_pitch * cs[j], half_pitch * sn[j]);
+            let dx = (x[j] - rjx) - (x[i] + rix);
+            let dz = (z[j] - rjz) - (z[i] + riz);
+            let dvx = (vx[j] + va[j] * rjz) - (vx[i] - va[i] * riz);
+            let dvz = (vz[j] - va[j] * rjx) - (vz[i] + va[i] * rix);
+            jx[i] = k_r * dx + c_r * dvx;
+            jz[i] = k_r * dz + c_r * dvz;
             let turn = if j == 0 { TAU } else { 0.0 };
-            jt[i] = tr.bushing_torsion_stiffness * (q[sa + j] + turn - q[sa + i])
-                + tr.bushing_torsion_damping * (v[sa + j] - v[sa + i]);
+            jt[i] = k_t * (a[j] + turn - a[i]) + c_t * (va[j] - va[i]);
         }
-        for i in 0..n {
-            // Joint i pulls shoe i's front pin; joint i−1 pulls its rear pin back.
-            let k = if i == 0 { n - 1 } else { i - 1 };
-            force[sx + i] += jx[i] - jx[k];
-            force[sz + i] += jz[i] - jz[k];
-            // Torque about the centre: front pin at +p/2 t, rear at −p/2 t.
-            let (fx, fz) = (jx[i] + jx[k], jz[i] + jz[k]);
-            force[sa + i] += half_pitch * (cos[i] * fz - sin[i] * fx) + jt[i] - jt[k];
+        {
+            let (head, rest) = force.split_at_mut(sz);
+            let fx = &mut head[sx..sx + n];
+            let (fz, rest) = rest.split_at_mut(n);
+            let fa = &mut rest[sa - sz - n..sa - sz];
+            for i in 0..n {
+                // Joint i pulls shoe i's front pin; joint i−1 its rear pin back.
+                let k = if i == 0 { n - 1 } else { i - 1 };
+                fx[i] += jx[i] - jx[k];
+                fz[i] += jz[i] - jz[k];
+                // Torque about the centre: front pin at +p/2 t, rear at −p/2 t.
+                let (sum_x, sum_z) = (jx[i] + jx[k], jz[i] + jz[k]);
+                fa[i] += half_pitch * (cs[i] * sum_z - sn[i] * sum_x) + jt[i] - jt[k];
+            }
         }
         if let Some(pr) = probe.as_deref_mut() {
             pr.bushing_force[s].clear();

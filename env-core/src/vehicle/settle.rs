@@ -240,8 +240,12 @@ fn translate(vehicle: &Vehicle, y: &mut [f64], dx: f64, dz: f64) {
         let [sx, sz, _] = layout.shoes(side);
         let [ax, az, _] = layout.arms(side);
         let [ix, iz, _] = layout.idler(side);
-        let xs = (sx..sx + layout.shoes).chain(ax..ax + crate::running_gear::ROAD_WHEELS).chain([ix]);
-        let zs = (sz..sz + layout.shoes).chain(az..az + crate::running_gear::ROAD_WHEELS).chain([iz]);
+        let xs = (sx..sx + layout.shoes)
+            .chain(ax..ax + crate::running_gear::ROAD_WHEELS)
+            .chain([ix]);
+        let zs = (sz..sz + layout.shoes)
+            .chain(az..az + crate::running_gear::ROAD_WHEELS)
+            .chain([iz]);
         for (i, k) in xs.zip(zs) {
             y[i] += dx;
             y[k] += dz;
