@@ -9,6 +9,7 @@ use nalgebra::Vector2;
 use super::layout::{HULL_PITCH, HULL_ROLL, HULL_X, HULL_Z};
 use super::{SIDES, Vehicle, side_sign};
 use crate::Side;
+use crate::fastmath::sin_cos;
 use crate::hydraulics::{HydraulicState, Valve};
 use crate::road::Road;
 use crate::running_gear::{ROAD_WHEELS, ROLLERS};
@@ -55,7 +56,7 @@ const ROLLING_RELAX_FRACTION: f64 = 0.15;
 
 /// Extra slack when gathering candidates (m): well over what a shoe moves
 /// relative to a wheel between refreshes (at 80 km/h and the default
-/// 20-step refresh, 22 m/s × 2 ms = 4.4 cm).
+/// 40-step refresh, 22 m/s × 4 ms = 8.8 cm).
 const CANDIDATE_MARGIN: f64 = 0.15;
 
 /// What a force evaluation can report besides the accelerations.
@@ -257,9 +258,15 @@ impl Vehicle {
         }
         self.hydraulic_rates(y, inputs, &mut dy[2 * nq..]);
 
-        for i in 0..nq {
-            dy[i] = v[i];
-            dy[nq + i] = (force[i] - relax * self.mass[i] * v[i]) * self.inverse_mass[i];
+        let (dq, dv) = dy[..2 * nq].split_at_mut(nq);
+        dq.copy_from_slice(v);
+        for (((a, f), v), (m, inverse)) in dv
+            .iter_mut()
+            .zip(force.iter())
+            .zip(v)
+            .zip(self.mass.iter().zip(&self.inverse_mass))
+        {
+            *a = (f - relax * m * v) * inverse;
         }
         // The rolling mode (hull forward, chain circulating) has only the
         // weak cogging stiffness of the chain round its wheels: damp it about
@@ -448,12 +455,14 @@ impl Vehicle {
         let [ax, az, aa] = layout.arms(side);
         let arm = &self.road_arm;
         let design = self.arm_design_angle;
+        let design_sin = design.sin();
         for k in 0..ROAD_WHEELS {
             let body = [ax + k, az + k, aa + k];
             let c = V2::new(q[ax + k], q[az + k]);
             let cv = V2::new(v[ax + k], v[az + k]);
             let (angle, rate) = (q[aa + k], v[aa + k]);
-            let dir = V2::new(angle.cos(), angle.sin());
+            let (angle_sin, angle_cos) = sin_cos(angle);
+            let dir = V2::new(angle_cos, angle_sin);
             self.pin_to_hull(
                 frame,
                 body,
@@ -466,16 +475,17 @@ impl Vehicle {
             );
             // All act between arm and hull, on the angle relative to the hull.
             let relative = angle - pitch;
+            let (relative_sin, relative_cos) = sin_cos(relative);
             let relative_rate = rate - pitch_rate;
             let mut torque = -sus.torsion_stiffness * (relative - design) + sus.torsion_preload[k]
                 - sus.torsion_damping * relative_rate;
-            let horizontal_lever = arm.length * relative.cos();
+            let horizontal_lever = arm.length * relative_cos;
             if sus.shock_stations[k] {
                 torque -= sus.shock_damping * horizontal_lever * horizontal_lever * relative_rate;
             }
             // Wheel travel above the design position, in the hull frame; the
             // stop force acts at the wheel, so its torque is force × lever.
-            let travel = arm.length * (relative.sin() - design.sin());
+            let travel = arm.length * (relative_sin - design_sin);
             let over = if travel > sus.stop_travel {
                 travel - sus.stop_travel
             } else if travel < -sus.stop_travel {
@@ -496,7 +506,8 @@ impl Vehicle {
         let [ax, az, aa] = layout.arms(side);
         let on_arm = |body: [usize; 3], arm: &super::ArmBody, radius: f64| {
             let [x, z, a] = body;
-            let lever = (arm.length - arm.pivot_to_cm) * V2::new(q[a].cos(), q[a].sin());
+            let (a_sin, a_cos) = sin_cos(q[a]);
+            let lever = (arm.length - arm.pivot_to_cm) * V2::new(a_cos, a_sin);
             Wheel {
                 centre: V2::new(q[x], q[z]) + lever,
                 velocity: V2::new(v[x], v[z]) + v[a] * perp(lever),
@@ -568,7 +579,8 @@ impl Vehicle {
         let [ix, iz, ia] = body;
         let c = V2::new(q[ix], q[iz]);
         let cv = V2::new(v[ix], v[iz]);
-        let dir = V2::new(q[ia].cos(), q[ia].sin());
+        let (ia_sin, ia_cos) = sin_cos(q[ia]);
+        let dir = V2::new(ia_cos, ia_sin);
         self.pin_to_hull(
             frame,
             body,

@@ -281,7 +281,9 @@ pub struct IntegrationParams {
     pub scheme: Scheme,
     /// Fixed step (s). Paper: 1e-4.
     pub step: f64,
-    /// Steps between refreshes of the contact-candidate lists.
+    /// Steps between refreshes of the contact-candidate lists. The lists
+    /// carry 0.15 m of margin: at 80 km/h a shoe moves 8.8 cm relative to a
+    /// wheel in the default 40 steps of 1e-4 s.
     pub candidate_refresh: usize,
 }
 
@@ -290,7 +292,7 @@ impl Default for IntegrationParams {
         Self {
             scheme: Scheme::Symplectic,
             step: 1e-4,
-            candidate_refresh: 20,
+            candidate_refresh: 40,
         }
     }
 }

@@ -15,7 +15,7 @@ pub fn params(scheme: Scheme, step: f64) -> VehicleParams {
     p.integration.scheme = scheme;
     p.integration.step = step;
     // Keep the candidate refresh at the same interval in time.
-    p.integration.candidate_refresh = ((20.0 * 1e-4 / step).round() as usize).max(1);
+    p.integration.candidate_refresh = ((40.0 * 1e-4 / step).round() as usize).max(1);
     p
 }
 
