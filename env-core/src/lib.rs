@@ -15,6 +15,7 @@
 //! - [`integrate`]: fixed-step integrators.
 //! - [`render`]: a side-view picture of both track systems.
 
+pub mod control;
 pub mod envelope;
 pub mod error;
 pub mod fastmath;

@@ -125,6 +125,19 @@ impl Vehicle {
         }
     }
 
+    /// Road-wheel centres of `side` in the hull frame (design side-frame
+    /// coordinates, m), station 1 … 6.
+    pub fn wheel_centres_in_hull_frame(&self, y: &[f64], side: Side) -> [V2; ROAD_WHEELS] {
+        let q = &y[..self.layout().nq()];
+        let [ax, az, aa] = self.layout().arms(side);
+        let arm = &self.road_arm;
+        std::array::from_fn(|k| {
+            let dir = V2::new(q[aa + k].cos(), q[aa + k].sin());
+            let centre = V2::new(q[ax + k], q[az + k]) + (arm.length - arm.pivot_to_cm) * dir;
+            self.to_design_frame(q, side, centre)
+        })
+    }
+
     /// World → hull frame (design side-frame coordinates) for `side`.
     fn to_design_frame(&self, q: &[f64], side: Side, point: V2) -> V2 {
         let p = self.params();
@@ -145,15 +158,11 @@ impl Vehicle {
         let t = &p.tensioner;
         let pitch = q[HULL_PITCH];
 
-        let [ax, az, aa] = layout.arms(side);
-        let arm = &self.road_arm;
-        let mut wheels = [V2::zeros(); ROAD_WHEELS];
+        let [_, _, aa] = layout.arms(side);
+        let wheels = self.wheel_centres_in_hull_frame(y, side);
         let mut arm_angles = [0.0; ROAD_WHEELS];
         let mut arm_rates = [0.0; ROAD_WHEELS];
         for k in 0..ROAD_WHEELS {
-            let dir = V2::new(q[aa + k].cos(), q[aa + k].sin());
-            let centre = V2::new(q[ax + k], q[az + k]) + (arm.length - arm.pivot_to_cm) * dir;
-            wheels[k] = self.to_design_frame(q, side, centre);
             arm_angles[k] = q[aa + k] - pitch - self.arm_design_angle;
             arm_rates[k] = v[aa + k] - v[HULL_PITCH];
         }

@@ -11,6 +11,7 @@ use super::measure::Measurements;
 use super::settle::{self, SettleError};
 use super::{Inputs, SIDES, Sim, SimError, Vehicle};
 use crate::ParamError;
+use crate::control::{ControlContext, TensionerController};
 use crate::hydraulics::Valve;
 use crate::params::VehicleParams;
 use crate::scenario::{Scenario, ScenarioSpec};
@@ -104,6 +105,20 @@ impl Run {
             drive_torque: [torque; 2],
         };
         self.sim.step(&self.inputs)
+    }
+
+    /// One physics step with the valves that `controller` sets from the
+    /// state now.
+    pub fn step_with(&mut self, controller: &mut dyn TensionerController) -> Result<(), SimError> {
+        let vehicle = self.sim.vehicle().clone();
+        let context = ControlContext {
+            vehicle: &vehicle,
+            state: self.sim.state(),
+            time: self.sim.time(),
+            step: vehicle.params().integration.step,
+        };
+        self.valve = controller.valves(&context);
+        self.step()
     }
 
     /// Measures the current state.

@@ -1,0 +1,84 @@
+//! Controllers that run at the physics rate: the interface through which
+//! tensioner controllers (the paper's envelope PID, the servo PID of the
+//! `setpoint` action mode, and their rivals, all in `baselines`) set the
+//! valves before every physics step.
+
+use nalgebra::Vector2;
+
+use crate::Side;
+use crate::envelope::EnvelopeError;
+use crate::hydraulics::Valve;
+use crate::running_gear::ROAD_WHEELS;
+use crate::vehicle::Vehicle;
+use crate::vehicle::layout::HULL_PITCH;
+
+/// What a physics-rate controller sees: the vehicle and its state now.
+#[derive(Debug, Clone, Copy)]
+pub struct ControlContext<'a> {
+    /// The vehicle.
+    pub vehicle: &'a Vehicle,
+    /// Its state vector (see [`crate::vehicle::Layout`]).
+    pub state: &'a [f64],
+    /// Simulated time (s).
+    pub time: f64,
+    /// The physics step the valves will be held for (s).
+    pub step: f64,
+}
+
+impl ControlContext<'_> {
+    /// θ, the idler-arm angle from the hull's +x (rad).
+    pub fn idler_angle(&self, side: Side) -> f64 {
+        let ia = self.vehicle.layout().idler(side)[2];
+        self.state[ia] - self.state[HULL_PITCH]
+    }
+
+    /// dθ/dt (rad/s).
+    pub fn idler_rate(&self, side: Side) -> f64 {
+        let layout = self.vehicle.layout();
+        let nq = layout.nq();
+        let ia = layout.idler(side)[2];
+        self.state[nq + ia] - self.state[nq + HULL_PITCH]
+    }
+
+    /// p_L (Pa).
+    pub fn load_pressure(&self, side: Side) -> f64 {
+        self.state[self.vehicle.layout().load_pressure(side)]
+    }
+
+    /// Road-arm angle from its design angle, station 1 … 6, positive with the
+    /// wheel down (rad).
+    pub fn arm_angle(&self, side: Side, station: usize) -> f64 {
+        let aa = self.vehicle.layout().arms(side)[2];
+        self.state[aa + station - 1] - self.state[HULL_PITCH] - self.vehicle.arm_design_angle
+    }
+
+    /// Road-wheel centres in the hull frame (design side-frame coordinates,
+    /// m), station 1 … 6: what the envelope is computed from.
+    pub fn wheel_centres(&self, side: Side) -> [Vector2<f64>; ROAD_WHEELS] {
+        self.vehicle.wheel_centres_in_hull_frame(self.state, side)
+    }
+
+    /// θref: the idler angle that restores L0 with the wheels where they are
+    /// now (rad, eq. 17).
+    pub fn theta_ref(&self, side: Side) -> Result<f64, EnvelopeError> {
+        let p = self.vehicle.params();
+        p.running_gear
+            .theta_ref(&p.tensioner, &self.wheel_centres(side), self.vehicle.l0)
+    }
+}
+
+/// A tensioner controller running at the physics rate.
+pub trait TensionerController: Send {
+    /// The valves, left then right, to hold over the coming physics step.
+    fn valves(&mut self, context: &ControlContext<'_>) -> [Valve; 2];
+}
+
+/// The paper's fixed tensioner: both valves closed, no leakage.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Locked;
+
+impl TensionerController for Locked {
+    fn valves(&mut self, _: &ControlContext<'_>) -> [Valve; 2] {
+        [Valve::Locked; 2]
+    }
+}

@@ -1,0 +1,100 @@
+//! The physics-rate controller interface.
+
+mod common;
+
+use env_core::Side;
+use env_core::control::{ControlContext, Locked, TensionerController};
+use env_core::hydraulics::Valve;
+use env_core::scenario::ScenarioSpec;
+use env_core::vehicle::params::Scheme;
+use env_core::vehicle::run::Run;
+
+/// Holds θ0 with a proportional valve plus the leakage bias.
+struct HoldTheta0 {
+    gain: f64,
+}
+
+impl TensionerController for HoldTheta0 {
+    fn valves(&mut self, c: &ControlContext<'_>) -> [Valve; 2] {
+        let p = c.vehicle.params();
+        [Side::Left, Side::Right].map(|side| Valve::Open {
+            spool_command: p.hydraulics.holding_spool(c.load_pressure(side))
+                + self.gain * (c.idler_angle(side) - p.tensioner.theta0),
+        })
+    }
+}
+
+fn spec() -> ScenarioSpec {
+    ScenarioSpec::Flat {
+        speed_kmh: 20.0,
+        duration: 3.0,
+    }
+}
+
+#[test]
+fn a_locked_controller_is_the_locked_valve() {
+    let mut a = Run::new(common::params(Scheme::Symplectic, 1e-4), &spec()).unwrap();
+    let mut b = a.clone();
+    for _ in 0..5000 {
+        a.step_with(&mut Locked).unwrap();
+        b.step().unwrap();
+    }
+    let bits = |r: &Run| {
+        r.sim()
+            .state()
+            .iter()
+            .map(|x| x.to_bits())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(bits(&a), bits(&b));
+}
+
+#[test]
+fn the_context_reads_the_state_the_measurements_do() {
+    let mut run = Run::new(common::params(Scheme::Symplectic, 1e-4), &spec()).unwrap();
+    for _ in 0..3000 {
+        run.step().unwrap();
+    }
+    let m = run.measure();
+    let vehicle = run.sim().vehicle().clone();
+    let c = ControlContext {
+        vehicle: &vehicle,
+        state: run.sim().state(),
+        time: run.sim().time(),
+        step: 1e-4,
+    };
+    for (s, side) in [Side::Left, Side::Right].into_iter().enumerate() {
+        assert_eq!(c.idler_angle(side), m.sides[s].idler_angle);
+        assert_eq!(c.load_pressure(side), m.sides[s].load_pressure);
+        assert_eq!(c.arm_angle(side, 3), m.sides[s].arm_angles[2]);
+        let theta_ref = c.theta_ref(side).unwrap();
+        assert!((theta_ref - m.sides[s].theta_ref).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn a_controller_that_holds_theta0_holds_it_better_than_the_locked_valve() {
+    let drift = |controller: &mut dyn TensionerController| {
+        let mut run = Run::new(common::params(Scheme::Symplectic, 1e-4), &spec()).unwrap();
+        let theta0 = run.sim().vehicle().params().tensioner.theta0;
+        // Mean of θ − θ0 over the last second: the slow drift a servo
+        // removes (the 30 Hz shoe-passing ripple is beyond its bandwidth).
+        let (mut sum, mut count) = (0.0, 0);
+        let mut k = 0;
+        while !run.finished() {
+            run.step_with(controller).unwrap();
+            k += 1;
+            if k % 100 == 0 && run.sim().time() > 2.0 {
+                sum += run.measure().sides[0].idler_angle - theta0;
+                count += 1;
+            }
+        }
+        (sum / count as f64).abs()
+    };
+    let (locked, held) = (drift(&mut Locked), drift(&mut HoldTheta0 { gain: 5e-3 }));
+    eprintln!("mean |θ − θ0| over the last second: locked {locked:.4e} rad, held {held:.4e} rad");
+    assert!(
+        held < 0.5 * locked,
+        "held {held} rad vs locked {locked} rad"
+    );
+}
