@@ -45,11 +45,14 @@ impl ControlContext<'_> {
         self.state[self.vehicle.layout().load_pressure(side)]
     }
 
-    /// Road-arm angle from its design angle, station 1 … 6, positive with the
-    /// wheel down (rad).
-    pub fn arm_angle(&self, side: Side, station: usize) -> f64 {
+    /// Road-arm angle from its design angle at `station` 1 … 6, positive
+    /// with the wheel down (rad); `None` for a station that does not exist.
+    pub fn arm_angle(&self, side: Side, station: usize) -> Option<f64> {
+        if !(1..=ROAD_WHEELS).contains(&station) {
+            return None;
+        }
         let aa = self.vehicle.layout().arms(side)[2];
-        self.state[aa + station - 1] - self.state[HULL_PITCH] - self.vehicle.arm_design_angle
+        Some(self.state[aa + station - 1] - self.state[HULL_PITCH] - self.vehicle.arm_design_angle)
     }
 
     /// Road-wheel centres in the hull frame (design side-frame coordinates,

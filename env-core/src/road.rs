@@ -151,6 +151,11 @@ impl FromStr for RoadClass {
     }
 }
 
+/// The longest road a profile may cover (m), and the most table points a
+/// side: bounds that keep a typo from asking for gigabytes.
+pub const MAX_LENGTH: f64 = 100_000.0;
+pub const MAX_POINTS: f64 = 2e7;
+
 /// ISO 8608 reference spatial frequency n0 (cycle/m).
 pub const ISO_N0: f64 = 0.1;
 
@@ -216,6 +221,23 @@ impl Iso8608 {
                 "iso8608.dx",
                 self.dx,
                 format!("must not exceed the length {} m", self.length),
+            ));
+        }
+        if self.length > MAX_LENGTH || self.lead_in > MAX_LENGTH {
+            return Err(error::out_of_range(
+                "iso8608.length",
+                self.length + self.lead_in,
+                format!("roads are limited to {MAX_LENGTH} m"),
+            ));
+        }
+        if (self.length + self.lead_in) / self.dx > MAX_POINTS {
+            return Err(error::out_of_range(
+                "iso8608.dx",
+                self.dx,
+                format!(
+                    "too fine for {} m: the table would exceed {MAX_POINTS} points",
+                    self.length + self.lead_in
+                ),
             ));
         }
         if self.n_max <= self.n_min {
@@ -436,6 +458,27 @@ impl ObstacleCourse {
         error::positive("obstacles.spacing", self.spacing)?;
         error::non_negative("obstacles.run_out", self.run_out)?;
         error::positive("obstacles.dx", self.dx)?;
+        if self.length() <= self.dx {
+            return Err(error::out_of_range(
+                "obstacles.run_up",
+                self.run_up,
+                format!(
+                    "the course ({} m) must be longer than its spacing dx = {} m",
+                    self.length(),
+                    self.dx
+                ),
+            ));
+        }
+        if self.length() > MAX_LENGTH || self.length() / self.dx > MAX_POINTS {
+            return Err(error::out_of_range(
+                "obstacles.dx",
+                self.dx,
+                format!(
+                    "the course of {} m would exceed {MAX_LENGTH} m or {MAX_POINTS} points",
+                    self.length()
+                ),
+            ));
+        }
         if self.spacing < self.base {
             return Err(error::out_of_range(
                 "obstacles.spacing",
@@ -493,6 +536,13 @@ impl ObstacleCourse {
 /// A flat road of `length` (m).
 pub fn flat(length: f64) -> Result<Road, ParamError> {
     error::positive("flat.length", length)?;
+    if length > MAX_LENGTH {
+        return Err(error::out_of_range(
+            "flat.length",
+            length,
+            format!("roads are limited to {MAX_LENGTH} m"),
+        ));
+    }
     let profile = Profile::new(length, vec![0.0, 0.0]);
     Ok(Road {
         left: profile.clone(),

@@ -31,14 +31,32 @@ fn spec() -> ScenarioSpec {
     }
 }
 
-#[test]
-fn a_locked_controller_is_the_locked_valve() {
-    let mut a = Run::new(common::params(Scheme::Symplectic, 1e-4), &spec()).unwrap();
-    let mut b = a.clone();
-    for _ in 0..5000 {
-        a.step_with(&mut Locked).unwrap();
-        b.step().unwrap();
+/// Opens both valves by a fixed spool.
+struct Constant(f64);
+
+impl TensionerController for Constant {
+    fn valves(&mut self, _: &ControlContext<'_>) -> [Valve; 2] {
+        [Valve::Open {
+            spool_command: self.0,
+        }; 2]
     }
+}
+
+#[test]
+fn a_controller_sets_the_valves_for_the_step() {
+    // Through the controller or set by hand, the same valves give the same
+    // run, bit for bit; and an open valve is not the locked one.
+    let mut a = Run::new(common::params(Scheme::Symplectic, 1e-4), &spec()).unwrap();
+    let (mut b, mut locked) = (a.clone(), a.clone());
+    b.valve = [Valve::Open {
+        spool_command: 2e-3,
+    }; 2];
+    for _ in 0..5000 {
+        a.step_with(&mut Constant(2e-3)).unwrap();
+        b.step().unwrap();
+        locked.step_with(&mut Locked).unwrap();
+    }
+    assert_ne!(a.sim().state(), locked.sim().state());
     let bits = |r: &Run| {
         r.sim()
             .state()
@@ -66,7 +84,9 @@ fn the_context_reads_the_state_the_measurements_do() {
     for (s, side) in [Side::Left, Side::Right].into_iter().enumerate() {
         assert_eq!(c.idler_angle(side), m.sides[s].idler_angle);
         assert_eq!(c.load_pressure(side), m.sides[s].load_pressure);
-        assert_eq!(c.arm_angle(side, 3), m.sides[s].arm_angles[2]);
+        assert_eq!(c.arm_angle(side, 3), Some(m.sides[s].arm_angles[2]));
+        assert_eq!(c.arm_angle(side, 0), None);
+        assert_eq!(c.arm_angle(side, 7), None);
         let theta_ref = c.theta_ref(side).unwrap();
         assert!((theta_ref - m.sides[s].theta_ref).abs() < 1e-12);
     }

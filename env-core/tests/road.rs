@@ -235,4 +235,22 @@ fn bad_road_parameters_are_rejected() {
     let msg = class_d(100.0, 0.5).build(0).unwrap_err().to_string();
     assert!(msg.contains("Nyquist"), "{msg}");
     assert!(road::flat(0.0).is_err());
+    // Sizes that would ask for gigabytes are refused, not attempted.
+    let msg = class_d(1e9, 0.05).build(0).unwrap_err().to_string();
+    assert!(msg.contains("limited to"), "{msg}");
+    let msg = class_d(50_000.0, 1e-4).build(0).unwrap_err().to_string();
+    assert!(msg.contains("points"), "{msg}");
+    let empty = ObstacleCourse {
+        run_up: 0.0,
+        count: 0,
+        run_out: 0.0,
+        ..ObstacleCourse::default()
+    };
+    assert!(
+        empty
+            .build()
+            .unwrap_err()
+            .to_string()
+            .starts_with("obstacles.run_up = 0")
+    );
 }

@@ -157,9 +157,24 @@ fn the_obstacles_and_a_rough_road_at_40_kmh_run_to_the_end() {
             run.step()
                 .unwrap_or_else(|e| panic!("{}: {e}", run.scenario().name));
         }
+        // Still on its tracks at the schedule's speed, and L still near L0.
         let m = run.measure();
-        assert!(m.speed.is_finite() && m.sides.iter().all(|s| s.envelope_length.is_finite()));
-        assert!(run.sim().state().iter().all(|x| x.is_finite()));
+        let target = run.scenario().speed.target;
+        assert!(
+            (m.speed - target).abs() < 0.05 * target,
+            "{}: {} m/s at the end, asked {target}",
+            run.scenario().name,
+            m.speed
+        );
+        for s in &m.sides {
+            assert!(!s.derailed, "{}: derailed", run.scenario().name);
+            assert!(
+                s.envelope_error.abs() < 0.2,
+                "{}: L − L0 = {}",
+                run.scenario().name,
+                s.envelope_error
+            );
+        }
     }
 }
 

@@ -1,7 +1,8 @@
 //! The vehicle's mechanical energy: kinetic, gravitational, and every
 //! spring's (bushings, pins, torsion bars, stops, contacts, the oil column).
-//! With damping, friction and drive switched off, it is conserved; the tests
-//! use it to check the force model and the integrators.
+//! With damping, friction and drive switched off and the valves locked, it
+//! is conserved; the tests use it to check the force model and the
+//! integrators.
 
 use std::f64::consts::TAU;
 
@@ -104,7 +105,8 @@ impl Vehicle {
                     0.5 * sus.torsion_stiffness * rel * rel - sus.torsion_preload[k] * rel;
                 let travel = self.road_arm.length
                     * ((q[aa + k] - q[HULL_PITCH]).sin() - self.arm_design_angle.sin());
-                let over = (travel.abs() - sus.stop_travel).max(0.0);
+                let over =
+                    (travel - sus.bump_travel).max(0.0) + (travel + sus.rebound_travel).min(0.0);
                 e.suspension += 0.5 * sus.stop_stiffness * over * over;
             }
             let [ix, iz, ia] = layout.idler(side);

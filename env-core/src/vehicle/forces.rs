@@ -83,6 +83,8 @@ pub struct Probe {
     /// Energy stored in the penalty contacts, ½ k δ² summed over wheels,
     /// teeth and ground (J).
     pub contact_energy: f64,
+    /// Per side: the spool displacement acting over the step (m).
+    pub spool: [f64; 2],
 }
 
 /// Scratch space, rebuilt on demand; never part of the state.
@@ -257,6 +259,15 @@ impl Vehicle {
             );
         }
         self.hydraulic_rates(y, inputs, &mut dy[2 * nq..]);
+        if let Some(pr) = probe {
+            for (s, side) in SIDES.into_iter().enumerate() {
+                let state = HydraulicState {
+                    load_pressure: y[layout.load_pressure(side)],
+                    spool: y[layout.spool(side)],
+                };
+                pr.spool[s] = p.hydraulics.spool(&state, inputs.valve[s]);
+            }
+        }
 
         let (dq, dv) = dy[..2 * nq].split_at_mut(nq);
         dq.copy_from_slice(v);
@@ -486,10 +497,10 @@ impl Vehicle {
             // Wheel travel above the design position, in the hull frame; the
             // stop force acts at the wheel, so its torque is force × lever.
             let travel = arm.length * (relative_sin - design_sin);
-            let over = if travel > sus.stop_travel {
-                travel - sus.stop_travel
-            } else if travel < -sus.stop_travel {
-                travel + sus.stop_travel
+            let over = if travel > sus.bump_travel {
+                travel - sus.bump_travel
+            } else if travel < -sus.rebound_travel {
+                travel + sus.rebound_travel
             } else {
                 0.0
             };

@@ -182,21 +182,27 @@ impl Vehicle {
         let [sx, sz, sa] = layout.shoes(side);
         let n = layout.shoes;
         let half_pitch = 0.5 * p.track.pitch;
-        let joints: Vec<V2> = (0..n)
+        // Joints (pin midpoints) in the world, where the bushing forces are,
+        // and in the hull frame, where the spans are.
+        let world_joints: Vec<V2> = (0..n)
             .map(|i| {
                 let j = (i + 1) % n;
                 let front = V2::new(q[sx + i], q[sz + i])
                     + half_pitch * V2::new(q[sa + i].cos(), q[sa + i].sin());
                 let rear = V2::new(q[sx + j], q[sz + j])
                     - half_pitch * V2::new(q[sa + j].cos(), q[sa + j].sin());
-                self.to_design_frame(q, side, 0.5 * (front + rear))
+                0.5 * (front + rear)
             })
+            .collect();
+        let joints: Vec<V2> = world_joints
+            .iter()
+            .map(|&w| self.to_design_frame(q, side, w))
             .collect();
         let chain_length = (0..n)
             .map(|i| (joints[(i + 1) % n] - joints[i]).norm())
             .sum();
         let tension = |i: usize| {
-            let along = (joints[(i + 1) % n] - joints[(i + n - 1) % n]).normalize();
+            let along = (world_joints[(i + 1) % n] - world_joints[(i + n - 1) % n]).normalize();
             probe.bushing_force[s]
                 .get(i)
                 .map_or(f64::NAN, |f| f.dot(&along))
@@ -248,7 +254,7 @@ impl Vehicle {
             lever: t.lever(theta),
             load_pressure,
             cylinder_force: p.hydraulics.cylinder_force(load_pressure),
-            spool: y[layout.spool(side)],
+            spool: probe.spool[s],
             arm_angles,
             arm_rates,
             span_tensions,

@@ -64,9 +64,14 @@ pub struct SuspensionParams {
     pub shock_damping: f64,
     /// Stations 1 … 6 that carry a shock absorber. vehicle.md: 1, 2 and 6.
     pub shock_stations: [bool; 6],
-    /// Bump and rebound stops: wheel travel from the design position either
-    /// way (m). vehicle.md: 0.25.
-    pub stop_travel: f64,
+    /// Bump stop: wheel travel up from the design position (m). vehicle.md:
+    /// 0.25.
+    pub bump_travel: f64,
+    /// Rebound stop: wheel travel down from the design position (m).
+    /// vehicle.md's 0.25 is out of reach (a 0.45 m arm 30° below horizontal
+    /// drops the wheel 0.225 m at most, hanging straight down); 0.15 m is
+    /// chosen here.
+    pub rebound_travel: f64,
     /// Stop stiffness beyond that travel, at the wheel (N/m).
     pub stop_stiffness: f64,
     /// Stiffness of the bushing that pins each arm (and the idler arm) to the
@@ -89,7 +94,8 @@ impl Default for SuspensionParams {
             torsion_damping: 500.0,
             shock_damping: 1.8e4,
             shock_stations: [true, true, false, false, false, true],
-            stop_travel: 0.25,
+            bump_travel: 0.25,
+            rebound_travel: 0.15,
             stop_stiffness: 2.0e7,
             pivot_stiffness: 1.0e8,
             pivot_damping: 2.0e4,
@@ -172,8 +178,8 @@ pub struct ContactParams {
     /// Wheel or roller on a shoe's running surface, normal stiffness (N/m).
     /// vehicle.md: 2e7.
     pub wheel_stiffness: f64,
-    /// Wheel–shoe damping as a fraction of critical for a shoe on that spring.
-    /// vehicle.md: 0.3.
+    /// Wheel–shoe and tooth–pin damping, as a fraction of critical for a
+    /// shoe on the contact's spring. vehicle.md: 0.3.
     pub wheel_damping_ratio: f64,
     /// Sprocket tooth flank on a pin, normal stiffness (N/m). vehicle.md: 5e7.
     pub tooth_stiffness: f64,
@@ -329,7 +335,25 @@ impl SuspensionParams {
         }
         error::non_negative("suspension.torsion_damping", self.torsion_damping)?;
         error::non_negative("suspension.shock_damping", self.shock_damping)?;
-        error::positive("suspension.stop_travel", self.stop_travel)?;
+        error::positive("suspension.bump_travel", self.bump_travel)?;
+        error::positive("suspension.rebound_travel", self.rebound_travel)?;
+        // The arm model (signs of angles, preload, stops) is that of trailing
+        // arms: the pivot ahead of and above the wheel.
+        if !(self.pivot_offset[0] > 0.0 && self.pivot_offset[1] > 0.0) {
+            return Err(error::out_of_range(
+                "suspension.pivot_offset",
+                self.pivot_offset[0],
+                "only trailing arms are modelled: the pivot must sit ahead of (x > 0) and above (z > 0) the wheel",
+            ));
+        }
+        let drop = arm * (1.0 - self.pivot_offset[1] / arm);
+        if self.rebound_travel >= drop {
+            return Err(error::out_of_range(
+                "suspension.rebound_travel",
+                self.rebound_travel,
+                format!("the wheel can drop only {drop:.4} m before its arm hangs straight down"),
+            ));
+        }
         error::positive("suspension.stop_stiffness", self.stop_stiffness)?;
         error::positive("suspension.pivot_stiffness", self.pivot_stiffness)?;
         error::non_negative("suspension.pivot_damping", self.pivot_damping)
@@ -410,12 +434,21 @@ impl DriveParams {
 impl IntegrationParams {
     pub fn validate(&self) -> Result<(), ParamError> {
         error::positive("integration.step", self.step)?;
-        if self.step > 1e-3 {
+        // Measured on this model with the defaults: above these steps the
+        // loaded shoes' rocking on the regularised ground friction is no
+        // longer resolved and the vehicle does not settle.
+        let limit = match self.scheme {
+            Scheme::Symplectic => 1.5e-4,
+            Scheme::Rk4 => 2e-4,
+        };
+        if self.step > limit {
             return Err(error::out_of_range(
                 "integration.step",
                 self.step,
-                "above 1e-3 s the contact and bushing springs are not resolved \
-                 (symplectic Euler is stable to about 4.5e-4 s, RK4 to 7e-4 s)",
+                format!(
+                    "above {limit} s this scheme does not resolve the stiff ground-friction and \
+                     contact modes (see contact.friction_max_slope, sized for 1e-4 s)"
+                ),
             ));
         }
         if self.candidate_refresh == 0 {

@@ -39,6 +39,10 @@ pub struct Sim {
     /// Mass-proportional damping used while settling (1/s); zero otherwise.
     relax: f64,
     candidates: Candidates,
+    /// Candidates for [`Sim::probe`], kept apart so that measuring never
+    /// changes the stepping's lists (nor, through summation order, a bit of
+    /// the trajectory).
+    probe_candidates: Candidates,
     scratch: Scratch,
     rk4: Rk4,
     dy: Vec<f64>,
@@ -65,6 +69,7 @@ impl Sim {
             steps: 0,
             relax: 0.0,
             candidates: Candidates::default(),
+            probe_candidates: Candidates::default(),
             scratch: Scratch::default(),
             rk4: Rk4::default(),
         })
@@ -163,14 +168,15 @@ impl Sim {
     /// Evaluates the forces at the current state with `inputs`, returning
     /// dy/dt and what the probe saw. Does not advance.
     pub fn probe(&mut self, inputs: &Inputs) -> (Vec<f64>, Probe) {
-        self.candidates.refresh(&self.vehicle, &self.y, &self.road);
+        self.probe_candidates
+            .refresh(&self.vehicle, &self.y, &self.road);
         let mut probe = Probe::default();
         let mut dy = vec![0.0; self.y.len()];
         self.vehicle.derivative(
             &self.y,
             inputs,
             &self.road,
-            &self.candidates,
+            &self.probe_candidates,
             &mut self.scratch,
             &mut dy,
             self.relax,
