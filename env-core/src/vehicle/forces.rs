@@ -444,11 +444,11 @@ impl Vehicle {
             v,
             inputs,
             candidates,
-            (cos, sin),
+            (&*cos, &*sin),
             force,
             probe.as_deref_mut(),
         );
-        self.ground_forces(side, q, v, road, candidates, (cos, sin), force, probe);
+        self.ground_forces(side, q, v, road, candidates, (&*cos, &*sin), force, probe);
     }
 
     /// Road arms: pins, torsion bars, dampers and stops.
@@ -663,7 +663,7 @@ impl Vehicle {
         v: &[f64],
         inputs: &Inputs,
         candidates: &Candidates,
-        (cos, sin): (&mut [f64], &mut [f64]),
+        (cos, sin): (&[f64], &[f64]),
         force: &mut [f64],
         mut probe: Option<&mut Probe>,
     ) {
@@ -779,7 +779,7 @@ impl Vehicle {
         v: &[f64],
         road: &Road,
         candidates: &Candidates,
-        (cos, sin): (&mut [f64], &mut [f64]),
+        (cos, sin): (&[f64], &[f64]),
         force: &mut [f64],
         mut probe: Option<&mut Probe>,
     ) {
