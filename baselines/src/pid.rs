@@ -58,6 +58,21 @@ impl DiscretePid {
         }
     }
 
+    /// The gains.
+    pub fn gains(&self) -> PidGains {
+        self.gains
+    }
+
+    /// The history, [Σ e(j), e(k − 1)], for snapshots.
+    pub fn state(&self) -> [f64; 2] {
+        [self.error_sum, self.previous_error]
+    }
+
+    /// Restores [`DiscretePid::state`].
+    pub fn set_state(&mut self, state: [f64; 2]) {
+        [self.error_sum, self.previous_error] = state;
+    }
+
     /// u(k) for the error e(k) (eq. 32).
     pub fn update(&mut self, error: f64) -> f64 {
         let PidGains { kp, ki, kd } = self.gains;
@@ -66,5 +81,22 @@ impl DiscretePid {
         let u = kp * error + ki * t * self.error_sum + kd / t * (error - self.previous_error);
         self.previous_error = error;
         u
+    }
+}
+
+impl DiscretePid {
+    /// Eq. 32 driving an actuator of range ±`limit`: the output is
+    /// `offset + sign · u(k)`, clipped to ±`limit`; while clipped in the
+    /// direction the error pushes, this sample's error is taken back out of
+    /// the sum (anti-windup by conditional integration). `sign` is the
+    /// plant's sign (±1).
+    pub fn update_limited(&mut self, error: f64, offset: f64, sign: f64, limit: f64) -> f64 {
+        let sum = self.error_sum;
+        let raw = offset + sign * self.update(error);
+        let out = raw.clamp(-limit, limit);
+        if out != raw && (raw - out).signum() == (sign * error).signum() {
+            self.error_sum = sum;
+        }
+        out
     }
 }

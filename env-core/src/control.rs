@@ -85,3 +85,57 @@ impl TensionerController for Locked {
         [Valve::Locked; 2]
     }
 }
+
+/// A physics-rate controller commanded by the agent: what turns an env's
+/// action into valves in the `setpoint` and `residual` action modes (see
+/// [`crate::env::ActionMode`]). The env converts the action to a physical
+/// command, held over the control period, and asks for valves before every
+/// physics step.
+pub trait ActionController: Send {
+    /// Forgets all history: called at every reset, with the starting state.
+    fn reset(&mut self, context: &ControlContext<'_>);
+
+    /// The valves, left then right, for the coming physics step, given the
+    /// agent's `command` per side: in `setpoint` mode the idler-arm angle
+    /// reference θ* (rad, from the hull's +x); in `residual` mode a spool
+    /// offset added to the controller's own command (m).
+    fn valves(&mut self, context: &ControlContext<'_>, command: [f64; 2]) -> [Valve; 2];
+
+    /// The controller's internal state (integrators, held samples, clocks),
+    /// for snapshots. Numbers only, so that any controller can be saved.
+    fn state(&self) -> Vec<f64>;
+
+    /// Restores what [`ActionController::state`] returned; an error says
+    /// what does not fit.
+    fn set_state(&mut self, state: &[f64]) -> Result<(), String>;
+}
+
+/// Builds the physics-rate controllers that envs need, one per env: handed
+/// to an env or a batch by whoever builds it (the server, the bench, a test),
+/// since the implementations live in `baselines`, above env-core.
+pub trait ControllerFactory: Send + Sync {
+    /// A controller for `mode` (`setpoint` or `residual`) on `vehicle`, or
+    /// an error saying why there is none.
+    fn action_controller(
+        &self,
+        mode: crate::env::ActionMode,
+        vehicle: &Vehicle,
+    ) -> Result<Box<dyn ActionController>, String>;
+}
+
+/// A factory without controllers: enough for envs in `valve` mode.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoControllers;
+
+impl ControllerFactory for NoControllers {
+    fn action_controller(
+        &self,
+        mode: crate::env::ActionMode,
+        _: &Vehicle,
+    ) -> Result<Box<dyn ActionController>, String> {
+        Err(format!(
+            "action mode `{mode}` needs a physics-rate controller, and none was provided: \
+             build the env with baselines' controller factory"
+        ))
+    }
+}

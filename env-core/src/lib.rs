@@ -14,8 +14,13 @@
 //! - [`params`]: all of the vehicle's parameters, from TOML or JSON.
 //! - [`integrate`]: fixed-step integrators.
 //! - [`render`]: a side-view picture of both track systems.
+//! - [`control`]: the interface of physics-rate tensioner controllers.
+//! - [`env`]: the RL environment, [`env::Env`].
+//! - [`batch`]: N envs stepped in parallel, with autoreset.
 
+pub mod batch;
 pub mod control;
+pub mod env;
 pub mod envelope;
 pub mod error;
 pub mod fastmath;

@@ -99,6 +99,54 @@ impl Road {
         let p = &self.left;
         p.dx * (p.heights.len() - 1) as f64
     }
+
+    /// Adds `bumps` to the heights under both tracks (at the table's grid
+    /// points, so a bump's corners are as sharp as the grid allows).
+    pub fn add_bumps(&mut self, bumps: &[Bump]) -> Result<(), ParamError> {
+        for bump in bumps {
+            bump.validate()?;
+        }
+        for profile in [&mut self.left, &mut self.right] {
+            let dx = profile.dx;
+            for (i, h) in profile.heights.iter_mut().enumerate() {
+                let x = i as f64 * dx;
+                *h += bumps.iter().map(|b| b.height_at(x)).sum::<f64>();
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A symmetric triangular bump across the road, under both tracks.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Bump {
+    /// Where the bump starts (m).
+    pub start: f64,
+    /// Its height (m).
+    pub height: f64,
+    /// Its length along the road, the base of the triangle (m).
+    pub base: f64,
+}
+
+impl Bump {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        error::finite("bump.start", self.start)?;
+        error::non_negative("bump.height", self.height)?;
+        error::positive("bump.base", self.base)?;
+        Ok(())
+    }
+
+    /// The bump's height at `x` (m).
+    pub fn height_at(&self, x: f64) -> f64 {
+        let u = (x - self.start) / self.base;
+        if (0.0..=1.0).contains(&u) {
+            self.height * (1.0 - (2.0 * u - 1.0).abs())
+        } else {
+            0.0
+        }
+    }
 }
 
 /// ISO 8608 road roughness classes.
@@ -509,12 +557,12 @@ impl ObstacleCourse {
     pub fn height_at(&self, x: f64) -> f64 {
         (0..self.count)
             .map(|k| {
-                let u = (x - self.bump_start(k)) / self.base;
-                if (0.0..=1.0).contains(&u) {
-                    self.height * (1.0 - (2.0 * u - 1.0).abs())
-                } else {
-                    0.0
+                Bump {
+                    start: self.bump_start(k),
+                    height: self.height,
+                    base: self.base,
                 }
+                .height_at(x)
             })
             .fold(0.0, f64::max)
     }

@@ -17,7 +17,7 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{self, ParamError};
-use crate::road::{self, Iso8608, ObstacleCourse, Road, RoadClass};
+use crate::road::{self, Bump, Iso8608, ObstacleCourse, Road, RoadClass};
 
 /// The speed schedule: accelerate at `acceleration` to `target`, then hold.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -71,6 +71,10 @@ pub enum ScenarioSpec {
         length: f64,
         /// Road seed.
         seed: u64,
+        /// Bumps laid on the rough section; each `start` is measured from
+        /// the start of the rough section (m). None by default.
+        #[serde(default, skip_serializing_if = "Vec::is_empty")]
+        bumps: Vec<Bump>,
     },
 }
 
@@ -112,6 +116,7 @@ impl ScenarioSpec {
             speed_kmh,
             length: 200.0,
             seed,
+            bumps: Vec::new(),
         }
     }
 
@@ -131,8 +136,8 @@ impl ScenarioSpec {
                 acceleration: ACCELERATION,
             })
         };
-        match *self {
-            ScenarioSpec::Flat {
+        match self {
+            &ScenarioSpec::Flat {
                 speed_kmh,
                 duration,
             } => {
@@ -148,7 +153,7 @@ impl ScenarioSpec {
                     speed: schedule,
                 })
             }
-            ScenarioSpec::Obstacles {
+            &ScenarioSpec::Obstacles {
                 speed_kmh,
                 duration,
             } => {
@@ -169,7 +174,9 @@ impl ScenarioSpec {
                 speed_kmh,
                 length,
                 seed,
+                bumps,
             } => {
+                let (class, speed_kmh, length, seed) = (*class, *speed_kmh, *length, *seed);
                 let schedule = speed(speed_kmh)?;
                 error::positive("scenario.length", length)?;
                 // Reach speed on the flat, then 10 m more before the front
@@ -183,9 +190,22 @@ impl ScenarioSpec {
                     ..Iso8608::default()
                 };
                 let end_x = lead_in + length;
+                let mut road = spec.build(seed)?;
+                let placed: Vec<Bump> = bumps
+                    .iter()
+                    .map(|b| Bump {
+                        start: lead_in + b.start,
+                        ..*b
+                    })
+                    .collect();
+                road.add_bumps(&placed)?;
+                let name = match bumps.len() {
+                    0 => format!("iso8608-{class}-{speed_kmh}kmh"),
+                    n => format!("iso8608-{class}-{speed_kmh}kmh-{n}bumps"),
+                };
                 Ok(Scenario {
-                    name: format!("iso8608-{class}-{speed_kmh}kmh"),
-                    road: Arc::new(spec.build(seed)?),
+                    name,
+                    road: Arc::new(road),
                     start_x: START_X,
                     end_x,
                     duration: (end_x - START_X) / schedule.target

@@ -70,6 +70,7 @@ impl ScenarioArgs {
                 speed_kmh: self.speed_kmh.unwrap_or(20.0),
                 length: self.length,
                 seed: self.seed,
+                bumps: Vec::new(),
             },
         }
     }

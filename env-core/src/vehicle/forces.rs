@@ -5,6 +5,7 @@
 use std::f64::consts::TAU;
 
 use nalgebra::Vector2;
+use serde::{Deserialize, Serialize};
 
 use super::layout::{HULL_PITCH, HULL_ROLL, HULL_X, HULL_Z};
 use super::{SIDES, Vehicle, side_sign};
@@ -22,7 +23,7 @@ pub const CIRCLES: usize = ROAD_WHEELS + 1 + ROLLERS;
 pub const IDLER_CIRCLE: usize = ROAD_WHEELS;
 
 /// What the controllers apply over one physics step.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Inputs {
     /// Tensioner valve per side, left then right.
     pub valve: [Valve; 2],
@@ -41,7 +42,7 @@ impl Default for Inputs {
 
 /// Pairs close enough to touch, found from the state every few steps so that
 /// each force evaluation tests only those.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Candidates {
     /// Per side: (circle, shoe) pairs for wheel–shoe contact.
     pub wheel_pairs: [Vec<(u8, u16)>; 2],

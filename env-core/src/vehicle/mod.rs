@@ -32,7 +32,7 @@ pub use energy::Energy;
 pub use forces::{Candidates, Inputs, Probe, Scratch};
 pub use layout::Layout;
 pub use placement::design_state;
-pub use sim::{Sim, SimError};
+pub use sim::{Sim, SimError, SimSnapshot};
 
 use nalgebra::Vector2;
 

@@ -3,13 +3,14 @@
 
 use std::sync::Arc;
 
+use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use super::drive::SpeedController;
 use super::layout::{HULL_PITCH, HULL_X};
 use super::measure::Measurements;
 use super::settle::{self, SettleError};
-use super::{Inputs, SIDES, Sim, SimError, Vehicle};
+use super::{Inputs, SIDES, Sim, SimError, SimSnapshot, Vehicle};
 use crate::ParamError;
 use crate::control::{ControlContext, TensionerController};
 use crate::hydraulics::Valve;
@@ -26,6 +27,16 @@ pub enum RunError {
     Settle(#[from] SettleError),
     #[error(transparent)]
     Sim(#[from] SimError),
+}
+
+/// Everything of a [`Run`] that a continuation depends on, apart from the
+/// vehicle and the scenario it runs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunSnapshot {
+    sim: SimSnapshot,
+    drive: SpeedController,
+    valve: [Valve; 2],
+    inputs: Inputs,
 }
 
 /// A scenario in progress.
@@ -50,6 +61,16 @@ impl Run {
     /// Starts `scenario` with `vehicle`.
     pub fn start(vehicle: Arc<Vehicle>, scenario: Scenario) -> Result<Self, RunError> {
         let y = settle::place(&vehicle, &scenario.road, scenario.start_x)?;
+        Self::from_state(vehicle, scenario, y)
+    }
+
+    /// Starts `scenario` with `vehicle` in state `y`, already placed on the
+    /// road (see [`settle::place_from`]).
+    pub fn from_state(
+        vehicle: Arc<Vehicle>,
+        scenario: Scenario,
+        y: Vec<f64>,
+    ) -> Result<Self, RunError> {
         let sim = Sim::new(vehicle, scenario.road.clone(), y)?;
         Ok(Self {
             sim,
@@ -57,6 +78,31 @@ impl Run {
             drive: SpeedController::default(),
             valve: [Valve::Locked; 2],
             inputs: Inputs::default(),
+        })
+    }
+
+    /// What [`Run::resume`] needs to continue this run bit for bit.
+    pub fn snapshot(&self) -> RunSnapshot {
+        RunSnapshot {
+            sim: self.sim.snapshot(),
+            drive: self.drive,
+            valve: self.valve,
+            inputs: self.inputs,
+        }
+    }
+
+    /// Continues `snapshot`, taken from a run of `vehicle` on `scenario`.
+    pub fn resume(
+        vehicle: Arc<Vehicle>,
+        scenario: Scenario,
+        snapshot: RunSnapshot,
+    ) -> Result<Self, RunError> {
+        Ok(Self {
+            sim: Sim::resume(vehicle, scenario.road.clone(), snapshot.sim)?,
+            scenario,
+            drive: snapshot.drive,
+            valve: snapshot.valve,
+            inputs: snapshot.inputs,
         })
     }
 

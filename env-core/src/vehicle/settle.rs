@@ -191,7 +191,17 @@ pub fn settled(vehicle: &Arc<Vehicle>) -> Result<Arc<Vec<f64>>, SettleError> {
 /// vehicle is let settle again on the road itself, with relaxation damping
 /// and the tensioner locked, before the run begins.
 pub fn place(vehicle: &Arc<Vehicle>, road: &Arc<Road>, x: f64) -> Result<Vec<f64>, SettleError> {
-    let base = settled(vehicle)?;
+    place_from(vehicle, &settled(vehicle)?, road, x)
+}
+
+/// Like [`place`], from the settled state `base` (of [`settle_flat`] or
+/// [`settled`]) instead of the cached one.
+pub fn place_from(
+    vehicle: &Arc<Vehicle>,
+    base: &[f64],
+    road: &Arc<Road>,
+    x: f64,
+) -> Result<Vec<f64>, SettleError> {
     let layout = vehicle.layout();
     let mut y = base.to_vec();
     translate(vehicle, &mut y, x - base[HULL_X], 0.0);
@@ -369,5 +379,34 @@ pub fn tune(
         };
         previous = Some((params.track.running_offset, tension));
         params.track.running_offset += ((pretension - tension) / slope).clamp(-2e-3, 2e-3);
+    }
+}
+
+/// Adds a rigid-body motion of the whole vehicle to state `y`: vertical
+/// velocity `heave_rate` (m/s) and pitch rate `pitch_rate` (rad/s, nose up)
+/// about the hull's centre of mass. Every body gets the velocity of the
+/// point of the rigid motion where it is, so nothing inside the vehicle is
+/// strained by it.
+pub fn add_rigid_motion(vehicle: &Vehicle, y: &mut [f64], heave_rate: f64, pitch_rate: f64) {
+    let layout = vehicle.layout();
+    let nq = layout.nq();
+    let (xc, zc) = (y[HULL_X], y[HULL_Z]);
+    y[nq + HULL_Z] += heave_rate;
+    y[nq + HULL_PITCH] += pitch_rate;
+    for side in SIDES {
+        let [sx, sz, sa] = layout.shoes(side);
+        let [ax, az, aa] = layout.arms(side);
+        let [ix, iz, ia] = layout.idler(side);
+        let bodies = (0..layout.shoes)
+            .map(|i| (sx + i, sz + i, sa + i))
+            .chain((0..crate::running_gear::ROAD_WHEELS).map(|k| (ax + k, az + k, aa + k)))
+            .chain([(ix, iz, ia)]);
+        for (bx, bz, ba) in bodies {
+            let (dx, dz) = (y[bx] - xc, y[bz] - zc);
+            y[nq + bx] -= pitch_rate * dz;
+            y[nq + bz] += heave_rate + pitch_rate * dx;
+            y[nq + ba] += pitch_rate;
+        }
+        y[nq + layout.sprocket(side)] += pitch_rate;
     }
 }

@@ -3,6 +3,7 @@
 
 use std::sync::Arc;
 
+use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use super::Vehicle;
@@ -26,6 +27,18 @@ pub enum SimError {
     /// A state vector of the wrong length was handed in.
     #[error("state has {got} entries, the vehicle needs {expected}")]
     StateLength { got: usize, expected: usize },
+}
+
+/// Everything of a [`Sim`] that a continuation depends on: the state, the
+/// clock, and the contact candidates (refreshed every few steps, so they are
+/// history, not a function of the state).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SimSnapshot {
+    y: Vec<f64>,
+    time: f64,
+    steps: u64,
+    relax: f64,
+    candidates: Candidates,
 }
 
 /// A vehicle on a road, stepping at a fixed step.
@@ -73,6 +86,32 @@ impl Sim {
             scratch: Scratch::default(),
             rk4: Rk4::default(),
         })
+    }
+
+    /// What [`Sim::resume`] needs to continue this simulation bit for bit.
+    pub fn snapshot(&self) -> SimSnapshot {
+        SimSnapshot {
+            y: self.y.clone(),
+            time: self.time,
+            steps: self.steps,
+            relax: self.relax,
+            candidates: self.candidates.clone(),
+        }
+    }
+
+    /// Continues from `snapshot` with `vehicle` on `road` (those it was
+    /// taken with).
+    pub fn resume(
+        vehicle: Arc<Vehicle>,
+        road: Arc<Road>,
+        snapshot: SimSnapshot,
+    ) -> Result<Self, SimError> {
+        let mut sim = Self::new(vehicle, road, snapshot.y)?;
+        sim.time = snapshot.time;
+        sim.steps = snapshot.steps;
+        sim.relax = snapshot.relax;
+        sim.candidates = snapshot.candidates;
+        Ok(sim)
     }
 
     /// The state vector (see [`super::Layout`]).

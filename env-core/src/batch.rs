@@ -1,0 +1,364 @@
+//! N envs stepped in parallel on a thread pool, with gymnasium's autoreset
+//! modes, writing into flat contiguous buffers that a server can expose
+//! without copying.
+//!
+//! Env i is seeded with seed + i (wrapping). Each env steps independently,
+//! so the results do not depend on the thread count.
+
+use std::sync::Arc;
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use crate::control::ControllerFactory;
+use crate::env::{ACTION_LEN, Env, EnvConfig, EnvError, INFO_LEN, ResetOptions, StepInfo};
+
+/// What happens when an env's episode ends (gymnasium's `AutoresetMode`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AutoresetMode {
+    /// The step after the last one resets the env (its action is ignored)
+    /// and returns the first observation, reward 0 and no flags. Gymnasium's
+    /// default.
+    #[default]
+    NextStep,
+    /// The last step resets the env at once: it returns the reward and flags
+    /// of the last step with the first observation of the next episode; the
+    /// last observation and info go to the final buffers, marked in
+    /// `final_mask` (SB3's and gymnasium's `SAME_STEP`).
+    SameStep,
+    /// Nothing resets by itself: stepping an env whose episode is over is an
+    /// error; reset it with a mask.
+    Disabled,
+}
+
+/// Why a batch call failed.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum BatchError {
+    #[error("num_envs = {0}: must be 1 … {MAX_ENVS}")]
+    NumEnvs(usize),
+    #[error("threads = {0}: must be 0 (all cores) … {MAX_THREADS}")]
+    Threads(usize),
+    #[error("cannot build the thread pool: {0}")]
+    Pool(String),
+    #[error("actions have {got} values; the batch takes {expected} ({envs} envs × 2)")]
+    ActionLength {
+        got: usize,
+        expected: usize,
+        envs: usize,
+    },
+    #[error("action of env {env}, side {side}: {value} is not finite")]
+    ActionNotFinite { env: usize, side: usize, value: f32 },
+    #[error("reset mask has {got} entries; the batch has {expected} envs")]
+    MaskLength { got: usize, expected: usize },
+    #[error(
+        "env {0}'s episode is over and autoreset is disabled: reset it (with a mask) before stepping"
+    )]
+    NeedsReset(usize),
+    #[error("env {index}: {source}")]
+    Env { index: usize, source: EnvError },
+}
+
+/// Most envs in a batch.
+pub const MAX_ENVS: usize = 65_536;
+/// Most threads of a batch's pool.
+pub const MAX_THREADS: usize = 1024;
+
+/// The batch's outputs, one row per env, rewritten by every step and reset.
+#[derive(Debug, Clone, Default)]
+pub struct Buffers {
+    /// Observations, num_envs × observation length.
+    pub observations: Vec<f32>,
+    /// Rewards.
+    pub rewards: Vec<f64>,
+    /// Terminated flags (0 or 1).
+    pub terminated: Vec<u8>,
+    /// Truncated flags (0 or 1).
+    pub truncated: Vec<u8>,
+    /// Infos, num_envs × [`INFO_LEN`] in [`crate::env::info_columns`] order.
+    pub infos: Vec<f64>,
+    /// `same_step` only: the last observation of an episode that ended at
+    /// this step, where `final_mask` is 1 (stale elsewhere).
+    pub final_observations: Vec<f32>,
+    /// `same_step` only: its last info, likewise.
+    pub final_infos: Vec<f64>,
+    /// 1 where an episode ended at this step and the final buffers hold it.
+    pub final_mask: Vec<u8>,
+}
+
+/// One env with its scalar outputs.
+struct Slot {
+    env: Env,
+    /// `next_step`: the episode ended, so the next step resets.
+    pending_reset: bool,
+    /// The options of the env's last reset, used again by autoresets.
+    options: ResetOptions,
+    reward: f64,
+    terminated: bool,
+    truncated: bool,
+    finished: bool,
+}
+
+/// N envs of one config.
+pub struct Batch {
+    slots: Vec<Slot>,
+    pool: rayon::ThreadPool,
+    autoreset: AutoresetMode,
+    observation_len: usize,
+    buffers: Buffers,
+}
+
+impl std::fmt::Debug for Batch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Batch")
+            .field("num_envs", &self.slots.len())
+            .field("threads", &self.pool.current_num_threads())
+            .field("autoreset", &self.autoreset)
+            .finish()
+    }
+}
+
+impl Batch {
+    /// `num_envs` envs of `config` on `threads` threads (0: one per core).
+    /// Call [`Batch::reset`] before the first step.
+    pub fn new(
+        config: EnvConfig,
+        factory: Arc<dyn ControllerFactory>,
+        num_envs: usize,
+        threads: usize,
+        autoreset: AutoresetMode,
+    ) -> Result<Self, BatchError> {
+        if num_envs == 0 || num_envs > MAX_ENVS {
+            return Err(BatchError::NumEnvs(num_envs));
+        }
+        if threads > MAX_THREADS {
+            return Err(BatchError::Threads(threads));
+        }
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|e| BatchError::Pool(e.to_string()))?;
+        let first = Env::new(config.clone(), factory.clone())
+            .map_err(|source| BatchError::Env { index: 0, source })?;
+        let observation_len = first.observation_len();
+        let mut slots = vec![first];
+        for index in 1..num_envs {
+            slots.push(
+                Env::new(config.clone(), factory.clone())
+                    .map_err(|source| BatchError::Env { index, source })?,
+            );
+        }
+        let slots = slots
+            .into_iter()
+            .map(|env| Slot {
+                env,
+                pending_reset: false,
+                options: ResetOptions::default(),
+                reward: 0.0,
+                terminated: false,
+                truncated: false,
+                finished: false,
+            })
+            .collect();
+        let n = num_envs;
+        let buffers = Buffers {
+            observations: vec![0.0; n * observation_len],
+            rewards: vec![0.0; n],
+            terminated: vec![0; n],
+            truncated: vec![0; n],
+            infos: vec![0.0; n * INFO_LEN],
+            final_observations: vec![0.0; n * observation_len],
+            final_infos: vec![0.0; n * INFO_LEN],
+            final_mask: vec![0; n],
+        };
+        Ok(Self {
+            slots,
+            pool,
+            autoreset,
+            observation_len,
+            buffers,
+        })
+    }
+
+    /// Number of envs.
+    pub fn num_envs(&self) -> usize {
+        self.slots.len()
+    }
+
+    /// Threads in the pool.
+    pub fn threads(&self) -> usize {
+        self.pool.current_num_threads()
+    }
+
+    /// The autoreset mode.
+    pub fn autoreset(&self) -> AutoresetMode {
+        self.autoreset
+    }
+
+    /// Length of one env's observation.
+    pub fn observation_len(&self) -> usize {
+        self.observation_len
+    }
+
+    /// The outputs of the last step or reset.
+    pub fn buffers(&self) -> &Buffers {
+        &self.buffers
+    }
+
+    /// Env `index`, if there is one.
+    pub fn env(&self, index: usize) -> Option<&Env> {
+        self.slots.get(index).map(|s| &s.env)
+    }
+
+    /// Env `index` for snapshots and restores.
+    pub fn env_mut(&mut self, index: usize) -> Option<&mut Env> {
+        self.slots.get_mut(index).map(|s| &mut s.env)
+    }
+
+    /// Resets the envs where `mask` is true (all if `None`); env i is seeded
+    /// with seed + i when a seed is given. Writes their observations and
+    /// infos; rewards and flags of reset envs read 0. Autoresets reuse each
+    /// env's last `options` (with no seed: the env's RNG goes on). On an
+    /// error the other envs are reset all the same; the error names the
+    /// first env that failed.
+    pub fn reset(
+        &mut self,
+        seed: Option<u64>,
+        options: &ResetOptions,
+        mask: Option<&[bool]>,
+    ) -> Result<(), BatchError> {
+        let n = self.slots.len();
+        if let Some(mask) = mask
+            && mask.len() != n
+        {
+            return Err(BatchError::MaskLength {
+                got: mask.len(),
+                expected: n,
+            });
+        }
+        let len = self.observation_len;
+        let b = &mut self.buffers;
+        let results: Vec<Result<(), BatchError>> = self.pool.install(|| {
+            self.slots
+                .par_iter_mut()
+                .zip(b.observations.par_chunks_mut(len))
+                .zip(b.infos.par_chunks_mut(INFO_LEN))
+                .enumerate()
+                .filter(|(i, _)| mask.is_none_or(|m| m[*i]))
+                .map(|(index, ((slot, obs), info))| {
+                    let env_seed = seed.map(|s| s.wrapping_add(index as u64));
+                    let step_info = slot
+                        .env
+                        .reset_into(env_seed, options, obs)
+                        .map_err(|source| BatchError::Env { index, source })?;
+                    step_info.write(info);
+                    slot.pending_reset = false;
+                    slot.options = options.clone();
+                    slot.reward = 0.0;
+                    slot.terminated = false;
+                    slot.truncated = false;
+                    slot.finished = false;
+                    Ok(())
+                })
+                .collect()
+        });
+        self.gather();
+        results.into_iter().collect()
+    }
+
+    /// Steps every env with its action pair from `actions` (num_envs × 2,
+    /// env-major) and writes the buffers, autoresetting as the mode says.
+    /// Actions are checked before any env steps, so a bad one changes
+    /// nothing.
+    pub fn step(&mut self, actions: &[f32]) -> Result<(), BatchError> {
+        let n = self.slots.len();
+        if actions.len() != n * ACTION_LEN {
+            return Err(BatchError::ActionLength {
+                got: actions.len(),
+                expected: n * ACTION_LEN,
+                envs: n,
+            });
+        }
+        if let Some(i) = actions.iter().position(|a| !a.is_finite()) {
+            return Err(BatchError::ActionNotFinite {
+                env: i / ACTION_LEN,
+                side: i % ACTION_LEN,
+                value: actions[i],
+            });
+        }
+        if self.autoreset == AutoresetMode::Disabled
+            && let Some(i) = self.slots.iter().position(|s| s.env.done())
+        {
+            return Err(BatchError::NeedsReset(i));
+        }
+        let len = self.observation_len;
+        let mode = self.autoreset;
+        let b = &mut self.buffers;
+        let results: Vec<Result<(), BatchError>> = self.pool.install(|| {
+            self.slots
+                .par_iter_mut()
+                .zip(b.observations.par_chunks_mut(len))
+                .zip(b.infos.par_chunks_mut(INFO_LEN))
+                .zip(b.final_observations.par_chunks_mut(len))
+                .zip(b.final_infos.par_chunks_mut(INFO_LEN))
+                .zip(actions.par_chunks(ACTION_LEN))
+                .enumerate()
+                .map(|(index, (((((slot, obs), info), final_obs), final_info), action))| {
+                    step_slot(slot, mode, action, obs, info, final_obs, final_info)
+                        .map_err(|source| BatchError::Env { index, source })
+                })
+                .collect()
+        });
+        self.gather();
+        results.into_iter().collect()
+    }
+
+    /// Copies the slots' scalar outputs into the flat buffers.
+    fn gather(&mut self) {
+        let b = &mut self.buffers;
+        for (i, s) in self.slots.iter().enumerate() {
+            b.rewards[i] = s.reward;
+            b.terminated[i] = u8::from(s.terminated);
+            b.truncated[i] = u8::from(s.truncated);
+            b.final_mask[i] = u8::from(s.finished);
+        }
+    }
+}
+
+fn step_slot(
+    slot: &mut Slot,
+    mode: AutoresetMode,
+    action: &[f32],
+    obs: &mut [f32],
+    info: &mut [f64],
+    final_obs: &mut [f32],
+    final_info: &mut [f64],
+) -> Result<(), EnvError> {
+    slot.finished = false;
+    if slot.pending_reset {
+        let reset_info = slot.env.reset_into(None, &slot.options, obs)?;
+        reset_info.write(info);
+        slot.pending_reset = false;
+        (slot.reward, slot.terminated, slot.truncated) = (0.0, false, false);
+        return Ok(());
+    }
+    let t = slot.env.step_into(action, obs)?;
+    t.info.write(info);
+    (slot.reward, slot.terminated, slot.truncated) = (t.reward, t.terminated, t.truncated);
+    if t.terminated || t.truncated {
+        match mode {
+            AutoresetMode::NextStep => slot.pending_reset = true,
+            AutoresetMode::SameStep => {
+                final_obs.copy_from_slice(obs);
+                final_info.copy_from_slice(info);
+                slot.finished = true;
+                let reset_info: StepInfo = slot.env.reset_into(None, &slot.options, obs)?;
+                reset_info.write(info);
+            }
+            AutoresetMode::Disabled => {}
+        }
+    }
+    Ok(())
+}

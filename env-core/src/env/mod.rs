@@ -1,0 +1,707 @@
+//! The RL environment: [`Env`] wraps a vehicle driving a scenario, with the
+//! agent setting the tensioners every control period.
+
+pub mod config;
+pub mod info;
+pub mod observation;
+pub mod reward;
+pub mod snapshot;
+
+use std::f64::consts::TAU;
+use std::sync::Arc;
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+pub use config::{
+    ActionMode, EnvConfig, InitialConditions, ObservationConfig, Randomisation, RewardConfig,
+    ScenarioConfig, TrainMix,
+};
+pub use info::{INFO_LEN, StepInfo, info_columns};
+pub use observation::{Feature, OBS_BOUND};
+pub use reward::RewardTerms;
+pub use snapshot::SnapshotError;
+
+use crate::ParamError;
+use crate::control::{
+    ActionController, ControlContext, ControllerFactory, NoControllers, TensionerController,
+};
+use crate::hydraulics::Valve;
+use crate::params::VehicleParams;
+use crate::road::Bump;
+use crate::scenario::ScenarioSpec;
+use crate::vehicle::Vehicle;
+use crate::vehicle::measure::Measurements;
+use crate::vehicle::run::{Run, RunError, RunSnapshot};
+use crate::vehicle::settle;
+
+/// Why an env call failed. The env is left as it was before the call.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum EnvError {
+    #[error("invalid env config: {0}")]
+    Config(#[from] ParamError),
+    #[error("cannot start the episode: {0}")]
+    Start(#[from] RunError),
+    #[error("action has {got} values; the env takes {expected} (left, right)")]
+    ActionLength { got: usize, expected: usize },
+    #[error("action[{index}] = {value}: must be finite")]
+    ActionNotFinite { index: usize, value: f32 },
+    #[error("observation buffer has {got} entries; the observation has {expected}")]
+    Buffer { got: usize, expected: usize },
+    #[error("step before the first reset: call reset first")]
+    NotReset,
+    #[error("the episode is over (terminated or truncated): call reset before stepping again")]
+    EpisodeOver,
+    #[error("controller for action mode `{mode}`: {reason}")]
+    Controller { mode: ActionMode, reason: String },
+    #[error(transparent)]
+    Snapshot(#[from] SnapshotError),
+}
+
+/// Options of one reset.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ResetOptions {
+    /// Drive this scenario (with its own road seed) instead of drawing one
+    /// from the config's.
+    pub scenario: Option<ScenarioSpec>,
+    /// Draw the domain randomisation and the random initial conditions;
+    /// `false` starts the nominal vehicle at rest, for evaluation.
+    pub randomise: bool,
+}
+
+impl Default for ResetOptions {
+    fn default() -> Self {
+        Self {
+            scenario: None,
+            randomise: true,
+        }
+    }
+}
+
+/// What a step gives besides the observation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Transition {
+    /// The reward, [`RewardTerms::total`] of `info.reward_terms`.
+    pub reward: f64,
+    /// The episode ended in a failure state: derailment or a non-finite
+    /// state.
+    pub terminated: bool,
+    /// The episode reached the scenario's end.
+    pub truncated: bool,
+    /// Measurements and reward terms.
+    pub info: StepInfo,
+}
+
+/// What one episode was drawn to be: enough to rebuild its vehicle and road.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct EpisodeDraw {
+    params: VehicleParams,
+    scenario: ScenarioSpec,
+    /// Randomisation factors, in [`Randomisation::factors`] order.
+    factors: [f64; 6],
+    /// Track-wear slack (m).
+    slack: f64,
+}
+
+/// An episode in progress.
+struct Episode {
+    draw: EpisodeDraw,
+    run: Run,
+    controller: Option<Box<dyn ActionController>>,
+    steps: u64,
+    /// Spool acting at the end of the last agent step (m).
+    spool: [f64; 2],
+    done: bool,
+}
+
+/// The serialised form of an env.
+#[derive(Serialize, Deserialize)]
+struct EnvState {
+    rng: ChaCha8Rng,
+    episode: Option<EpisodeState>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct EpisodeState {
+    draw: EpisodeDraw,
+    run: RunSnapshot,
+    controller: Vec<f64>,
+    steps: u64,
+    spool: [f64; 2],
+    done: bool,
+}
+
+/// Holds the agent's command for an [`ActionController`] over a control
+/// period.
+struct Commanded<'a> {
+    controller: &'a mut dyn ActionController,
+    command: [f64; 2],
+}
+
+impl TensionerController for Commanded<'_> {
+    fn valves(&mut self, context: &ControlContext<'_>) -> [Valve; 2] {
+        self.controller.valves(context, self.command)
+    }
+}
+
+/// Active track tensioning of a 34 t tracked vehicle.
+///
+/// ## Description
+///
+/// A tracked vehicle drives a road. Each of its two tracks, 84 rigid shoes
+/// on rubber bushings, wraps a rear drive sprocket, six road wheels on
+/// torsion-bar arms, four support rollers and a front idler on a torsion arm
+/// that a hydraulic servo cylinder pushes (Wang et al. 2020, "the paper").
+/// As the road wheels move, the envelope of the wheels changes length and the
+/// track slackens or tightens; the agent moves the idlers to hold the
+/// envelope perimeter L at its design value L0, keeping the track tight
+/// enough not to derail and slack enough not to overload the spans. The
+/// physics steps at `vehicle.integration.step` (1e-4 s) and the agent acts
+/// every `control_period` (0.01 s).
+///
+/// ## Action Space
+///
+/// `Box(-1, 1, (2,), float32)`: `[left, right]`. Values outside [−1, 1] are
+/// clipped to it; NaN or infinite values are an error. What they mean
+/// depends on `action_mode` ([`ActionMode`]):
+///
+/// | mode | per side | unit |
+/// |---|---|---|
+/// | `valve` | spool command a · spool_max (5 mm), held over the period | m |
+/// | `setpoint` (default) | idler-arm reference θ0 + a · Δθmax (20°), tracked by a servo PID at the physics rate | rad |
+/// | `residual` | a · residual_scale · spool_max added to the paper's envelope PID's spool command | m |
+///
+/// ## Observation Space
+///
+/// `Box(-10, 10, (n,), float32)`; every feature is (value − offset) / scale,
+/// clipped to ±10 ([`OBS_BOUND`]), NaN read as 0 (counted in
+/// `info.invalid_features`). [`Env::features`] gives the table with names,
+/// units, offsets and scales. The base observation, n = 48:
+///
+/// | features | unit | normalised as |
+/// |---|---|---|
+/// | per side (left, then right), 22 each: | | |
+/// | `idler_angle` | rad | (θ − θ0) / Δθmax |
+/// | `idler_rate` | rad/s | / 1 |
+/// | `load_pressure` | Pa | / relief pressure (35 MPa) |
+/// | `spool` | m | / spool_max |
+/// | `envelope_error` L − L0 | m | / 0.02 |
+/// | `arm_angle_1..6` from design | rad | / 0.5 |
+/// | `arm_rate_1..6` | rad/s | / 5 |
+/// | `span_tension_{sprocket,roller1,roller2,roller3,idler}` | N | / 30 000 |
+/// | hull, 4: `speed` | m/s | / 10 |
+/// | `pitch`, `pitch_rate` | rad, rad/s | / 0.1, / 1 |
+/// | `vertical_acceleration` | m/s² | / 10 |
+///
+/// Optional extras, appended in this order: `observation.road_preview` adds
+/// `preview_points` heights per side ahead of the front road wheel, relative
+/// to the height under it (/ 0.1 m); `observation.privileged` adds the
+/// randomisation factors, the slack, and per side θref − θ, the wheel and
+/// idler gaps, the lower-run tension and the chain length, then heave and
+/// roll (for asymmetric critics). `observation.noise_std` adds Gaussian
+/// noise to every normalised feature before clipping.
+///
+/// ## Rewards
+///
+/// Sampled at the end of each agent step, a sum of penalties, each in
+/// `info.reward_terms`:
+///
+/// r = −w_env Σ_sides min(|L − L0| / envelope_scale, 10)²
+///     − w_T Σ_sides Σ_spans (max(0, T − T_high) + max(0, T_low − T)) / tension_scale
+///     − w_u Σ_sides (spool / spool_max)²
+///     − w_du Σ_sides (Δspool / spool_max)²
+///     − derailment_penalty · [derailed]
+///
+/// with the weights and scales of [`RewardConfig`] (defaults: w_env = 1,
+/// envelope_scale = 0.01 m, w_T = 0.1, band 10–80 kN, tension_scale = 10 kN,
+/// w_u = w_du = 0.01, derailment_penalty = 100). Δspool is the change since
+/// the previous agent step; an unmeasurable envelope counts as the cap.
+///
+/// ## Starting State
+///
+/// The vehicle settled at rest on flat ground (cached per parameter set),
+/// placed on the scenario's flat lead-in with its centre of mass at x = 10 m,
+/// both tensioners as at rest. The hull and everything on it start with a
+/// rigid vertical velocity and pitch rate drawn from N(0, σ²)
+/// ([`InitialConditions`]). Every reset draws a fresh road (for seeded
+/// scenarios) and fresh domain-randomisation factors ([`Randomisation`])
+/// from the env's RNG; randomising the hull mass, bushing stiffness or slack
+/// settles the drawn vehicle afresh, which costs about a second.
+///
+/// ## Episode End
+///
+/// - Terminated: a track derails (a road wheel or the idler more than
+///   `contact.derail_gap`, 8 cm, off the track), or the state becomes
+///   non-finite (`info.non_finite`; the state is the last finite one).
+/// - Truncated: the scenario's end (its duration, or the centre of mass
+///   leaving the rough section).
+///
+/// ## Arguments
+///
+/// [`EnvConfig`], all with defaults: `vehicle` (the reference vehicle),
+/// `scenario` (`train`: class B–E, 10–40 km/h, 0–3 bumps, 100 m),
+/// `action_mode` (`setpoint`), `control_period` (0.01 s, a whole number of
+/// physics steps), `residual_scale` (0.2), `observation`, `reward`,
+/// `randomisation` (off), `initial`. Seeding: `reset(Some(seed))` reseeds
+/// the env's RNG (ChaCha8); an env never seeded starts from seed 0. The same
+/// seed and options give a bit-identical episode.
+///
+/// ## Version History
+///
+/// - v0: initial version.
+pub struct Env {
+    config: EnvConfig,
+    digest: u64,
+    features: Vec<Feature>,
+    base: Arc<Vehicle>,
+    factory: Arc<dyn ControllerFactory>,
+    substeps: usize,
+    rng: ChaCha8Rng,
+    episode: Option<Episode>,
+    raw: Vec<f64>,
+}
+
+impl std::fmt::Debug for Env {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Env")
+            .field("action_mode", &self.config.action_mode)
+            .field("observation_len", &self.features.len())
+            .field("in_episode", &self.episode.is_some())
+            .finish()
+    }
+}
+
+/// Number of action values: left, right.
+pub const ACTION_LEN: usize = 2;
+
+impl Env {
+    /// An env from `config`, with `factory` supplying the physics-rate
+    /// controllers that the `setpoint` and `residual` modes need.
+    pub fn new(config: EnvConfig, factory: Arc<dyn ControllerFactory>) -> Result<Self, EnvError> {
+        config.validate()?;
+        let base = Arc::new(Vehicle::new(config.vehicle.clone())?);
+        if config.action_mode != ActionMode::Valve {
+            factory
+                .action_controller(config.action_mode, &base)
+                .map_err(|reason| EnvError::Controller {
+                    mode: config.action_mode,
+                    reason,
+                })?;
+        }
+        let digest = snapshot::fnv1a(&serde_json::to_vec(&config).unwrap_or_default());
+        let substeps = (config.control_period / config.vehicle.integration.step).round() as usize;
+        Ok(Self {
+            features: observation::features(&config),
+            digest,
+            base,
+            factory,
+            substeps,
+            rng: ChaCha8Rng::seed_from_u64(0),
+            episode: None,
+            raw: Vec::new(),
+            config,
+        })
+    }
+
+    /// An env in `valve` mode, which needs no controllers.
+    pub fn valve_mode(mut config: EnvConfig) -> Result<Self, EnvError> {
+        config.action_mode = ActionMode::Valve;
+        Self::new(config, Arc::new(NoControllers))
+    }
+
+    /// Its config.
+    pub fn config(&self) -> &EnvConfig {
+        &self.config
+    }
+
+    /// The observation's feature table.
+    pub fn features(&self) -> &[Feature] {
+        &self.features
+    }
+
+    /// Length of the observation.
+    pub fn observation_len(&self) -> usize {
+        self.features.len()
+    }
+
+    /// Physics steps per agent step.
+    pub fn substeps(&self) -> usize {
+        self.substeps
+    }
+
+    /// The running episode's vehicle, scenario and state.
+    pub fn run(&self) -> Option<&Run> {
+        self.episode.as_ref().map(|e| &e.run)
+    }
+
+    /// Whether the episode is over (or none has started).
+    pub fn done(&self) -> bool {
+        self.episode.as_ref().is_none_or(|e| e.done)
+    }
+
+    /// Starts an episode; see "Starting State". `seed` reseeds the RNG.
+    pub fn reset(
+        &mut self,
+        seed: Option<u64>,
+        options: &ResetOptions,
+    ) -> Result<(Vec<f32>, StepInfo), EnvError> {
+        let mut obs = vec![0.0; self.observation_len()];
+        let info = self.reset_into(seed, options, &mut obs)?;
+        Ok((obs, info))
+    }
+
+    /// [`Env::reset`] writing the observation into `obs`.
+    pub fn reset_into(
+        &mut self,
+        seed: Option<u64>,
+        options: &ResetOptions,
+        obs: &mut [f32],
+    ) -> Result<StepInfo, EnvError> {
+        self.check_buffer(obs)?;
+        // Draw with a copy of the RNG, so that a failed reset changes nothing.
+        let mut rng = match seed {
+            Some(seed) => ChaCha8Rng::seed_from_u64(seed),
+            None => self.rng.clone(),
+        };
+        let (draw, heave_rate, pitch_rate) = self.draw(&mut rng, options)?;
+        let vehicle = if draw.params == self.config.vehicle {
+            self.base.clone()
+        } else {
+            Arc::new(Vehicle::new(draw.params.clone())?)
+        };
+        let scenario = draw.scenario.build()?;
+        let rest = if self.config.randomisation.changes_statics() && options.randomise {
+            Arc::new(settle::settle_flat(&vehicle).map_err(RunError::from)?)
+        } else {
+            // Kq, Kc, Ctc and βe do not change the rest state.
+            settle::settled(&self.base).map_err(RunError::from)?
+        };
+        let mut y = settle::place_from(&vehicle, &rest, &scenario.road, scenario.start_x)
+            .map_err(RunError::from)?;
+        settle::add_rigid_motion(&vehicle, &mut y, heave_rate, pitch_rate);
+        let run = Run::from_state(vehicle, scenario, y)?;
+        let mut controller = self.controller()?;
+        if let Some(c) = controller.as_mut() {
+            c.reset(&context(&run));
+        }
+        self.rng = rng;
+        let mut episode = Episode {
+            draw,
+            run,
+            controller,
+            steps: 0,
+            spool: [0.0; 2],
+            done: false,
+        };
+        let m = episode.run.measure();
+        episode.spool = [m.sides[0].spool, m.sides[1].spool];
+        self.episode = Some(episode);
+        let invalid = self.observe(&m, obs);
+        let mut info = StepInfo::from_measurements(&m);
+        info.invalid_features = invalid;
+        Ok(info)
+    }
+
+    /// A fresh controller for the action mode, built for the nominal
+    /// vehicle: a controller is designed on the nominal model, and the
+    /// domain randomisation is what it must be robust to.
+    fn controller(&self) -> Result<Option<Box<dyn ActionController>>, EnvError> {
+        let mode = self.config.action_mode;
+        if mode == ActionMode::Valve {
+            return Ok(None);
+        }
+        self.factory
+            .action_controller(mode, &self.base)
+            .map(Some)
+            .map_err(|reason| EnvError::Controller { mode, reason })
+    }
+
+    /// Draws an episode: the parameters, the scenario and the initial hull
+    /// heave and pitch rates (m/s, rad/s).
+    fn draw(
+        &self,
+        rng: &mut ChaCha8Rng,
+        options: &ResetOptions,
+    ) -> Result<(EpisodeDraw, f64, f64), EnvError> {
+        let d = &self.config.randomisation;
+        let mut uniform = |r: [f64; 2]| r[0] + (r[1] - r[0]) * rng.random::<f64>();
+        let mut factors = d.factors().map(|(_, r)| uniform(r));
+        let mut slack = uniform(d.slack);
+        // Box–Muller: two standard normals from two uniforms.
+        let (u1, u2) = (1.0 - rng.random::<f64>(), rng.random::<f64>());
+        let radius = (-2.0 * u1.ln()).sqrt();
+        let normals = [radius * (TAU * u2).cos(), radius * (TAU * u2).sin()];
+        let scenario = match &options.scenario {
+            Some(spec) => spec.clone(),
+            None => self.draw_scenario(rng),
+        };
+        let i = &self.config.initial;
+        let (mut heave_rate, mut pitch_rate) = (
+            i.heave_rate_std * normals[0],
+            i.pitch_rate_std * normals[1],
+        );
+        if !options.randomise {
+            factors = [1.0; 6];
+            slack = 0.0;
+            (heave_rate, pitch_rate) = (0.0, 0.0);
+        }
+        let mut params = self.config.vehicle.clone();
+        let h = &mut params.hydraulics;
+        h.flow_gain *= factors[0];
+        h.flow_pressure_coeff *= factors[1];
+        h.leakage_coeff *= factors[2];
+        h.bulk_modulus *= factors[3];
+        let hull = &mut params.hull;
+        hull.mass *= factors[4];
+        hull.pitch_inertia *= factors[4];
+        hull.roll_inertia *= factors[4];
+        params.track.bushing_stiffness *= factors[5];
+        params.track.running_offset -= slack / TAU;
+        let draw = EpisodeDraw {
+            params,
+            scenario,
+            factors,
+            slack,
+        };
+        Ok((draw, heave_rate, pitch_rate))
+    }
+
+    fn draw_scenario(&self, rng: &mut ChaCha8Rng) -> ScenarioSpec {
+        match &self.config.scenario {
+            &ScenarioConfig::Flat {
+                speed_kmh,
+                duration,
+            } => ScenarioSpec::Flat {
+                speed_kmh,
+                duration,
+            },
+            &ScenarioConfig::Obstacles {
+                speed_kmh,
+                duration,
+            } => ScenarioSpec::Obstacles {
+                speed_kmh,
+                duration,
+            },
+            &ScenarioConfig::Iso8608 {
+                class,
+                speed_kmh,
+                length,
+            } => ScenarioSpec::Iso8608 {
+                class,
+                speed_kmh,
+                length,
+                seed: rng.random(),
+                bumps: Vec::new(),
+            },
+            ScenarioConfig::Train(mix) => {
+                let class = mix.classes[rng.random_range(0..mix.classes.len())];
+                let mut uniform = |r: [f64; 2]| r[0] + (r[1] - r[0]) * rng.random::<f64>();
+                let speed_kmh = uniform(mix.speed_kmh);
+                let count = (uniform([0.0, mix.max_bumps as f64 + 1.0]) as usize).min(mix.max_bumps);
+                let bumps = (0..count)
+                    .map(|_| Bump {
+                        // 5 m clear of the rough section's ends.
+                        start: uniform([5.0, mix.length - 5.0]),
+                        height: uniform(mix.bump_height),
+                        base: uniform(mix.bump_base),
+                    })
+                    .collect();
+                ScenarioSpec::Iso8608 {
+                    class,
+                    speed_kmh,
+                    length: mix.length,
+                    seed: rng.random(),
+                    bumps,
+                }
+            }
+        }
+    }
+
+    fn check_buffer(&self, obs: &[f32]) -> Result<(), EnvError> {
+        if obs.len() != self.observation_len() {
+            return Err(EnvError::Buffer {
+                got: obs.len(),
+                expected: self.observation_len(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Writes the observation of `m`; returns the count of unmeasurable
+    /// features.
+    fn observe(&mut self, m: &Measurements, obs: &mut [f32]) -> u32 {
+        let Some(episode) = &self.episode else {
+            return 0;
+        };
+        let hidden = observation::Hidden {
+            factors: &episode.draw.factors,
+            slack: episode.draw.slack,
+        };
+        let run = &episode.run;
+        observation::raw_values(
+            &self.config,
+            run.sim().vehicle(),
+            run.sim().road(),
+            m,
+            hidden,
+            &mut self.raw,
+        );
+        let invalid = observation::normalise(&self.features, &self.raw, obs);
+        let sigma = self.config.observation.noise_std;
+        if sigma > 0.0 {
+            for pair in obs.chunks_mut(2) {
+                let (u1, u2) = (1.0 - self.rng.random::<f64>(), self.rng.random::<f64>());
+                let radius = (-2.0 * u1.ln()).sqrt();
+                let noise = [radius * (TAU * u2).cos(), radius * (TAU * u2).sin()];
+                for (o, n) in pair.iter_mut().zip(noise) {
+                    *o = (*o + (sigma * n) as f32).clamp(-OBS_BOUND, OBS_BOUND);
+                }
+            }
+        }
+        invalid as u32
+    }
+
+    /// Checks an action and clips it to [−1, 1].
+    fn action(action: &[f32]) -> Result<[f64; 2], EnvError> {
+        if action.len() != ACTION_LEN {
+            return Err(EnvError::ActionLength {
+                got: action.len(),
+                expected: ACTION_LEN,
+            });
+        }
+        if let Some(index) = action.iter().position(|a| !a.is_finite()) {
+            return Err(EnvError::ActionNotFinite {
+                index,
+                value: action[index],
+            });
+        }
+        Ok([action[0], action[1]].map(|a| f64::from(a).clamp(-1.0, 1.0)))
+    }
+
+    /// One agent step; see "Action Space", "Rewards" and "Episode End".
+    pub fn step(&mut self, action: &[f32]) -> Result<(Vec<f32>, Transition), EnvError> {
+        let mut obs = vec![0.0; self.observation_len()];
+        let transition = self.step_into(action, &mut obs)?;
+        Ok((obs, transition))
+    }
+
+    /// [`Env::step`] writing the observation into `obs`.
+    pub fn step_into(&mut self, action: &[f32], obs: &mut [f32]) -> Result<Transition, EnvError> {
+        self.check_buffer(obs)?;
+        let a = Self::action(action)?;
+        let config = &self.config;
+        let episode = self.episode.as_mut().ok_or(EnvError::NotReset)?;
+        if episode.done {
+            return Err(EnvError::EpisodeOver);
+        }
+        let p = episode.run.sim().vehicle().params();
+        let spool_max = p.hydraulics.spool_max;
+        let command = match config.action_mode {
+            ActionMode::Valve => a.map(|a| a * spool_max),
+            ActionMode::Setpoint => a.map(|a| p.tensioner.theta0 + a * p.tensioner.travel),
+            ActionMode::Residual => a.map(|a| a * config.residual_scale * spool_max),
+        };
+        let mut non_finite = false;
+        for _ in 0..self.substeps {
+            let stepped = match episode.controller.as_mut() {
+                None => {
+                    episode.run.valve = command.map(|u| Valve::Open { spool_command: u });
+                    episode.run.step()
+                }
+                Some(c) => episode.run.step_with(&mut Commanded {
+                    controller: c.as_mut(),
+                    command,
+                }),
+            };
+            if stepped.is_err() {
+                non_finite = true;
+                break;
+            }
+        }
+        episode.steps += 1;
+        let m = episode.run.measure();
+        let spool = [m.sides[0].spool, m.sides[1].spool];
+        let terms = RewardTerms::new(&config.reward, &m, spool, episode.spool, spool_max);
+        episode.spool = spool;
+        let mut info = StepInfo::from_measurements(&m);
+        info.reward_terms = terms;
+        info.non_finite = non_finite;
+        info.time = episode.run.sim().time();
+        info.episode_step = episode.steps;
+        let terminated = info.derailed || non_finite;
+        let truncated = !terminated && episode.run.finished();
+        episode.done = terminated || truncated;
+        info.invalid_features = self.observe(&m, obs);
+        Ok(Transition {
+            reward: terms.total(),
+            terminated,
+            truncated,
+            info,
+        })
+    }
+
+    /// The env's whole state (the episode's physics, controller and
+    /// scenario, and the RNG) as bytes; see [`snapshot`] for the format.
+    pub fn snapshot(&self) -> Result<Vec<u8>, EnvError> {
+        let state = EnvState {
+            rng: self.rng.clone(),
+            episode: self.episode.as_ref().map(|e| EpisodeState {
+                draw: e.draw.clone(),
+                run: e.run.snapshot(),
+                controller: e.controller.as_ref().map_or(Vec::new(), |c| c.state()),
+                steps: e.steps,
+                spool: e.spool,
+                done: e.done,
+            }),
+        };
+        Ok(snapshot::encode(self.digest, &state)?)
+    }
+
+    /// Restores bytes of [`Env::snapshot`] from an env with the same config;
+    /// the env then continues bit-identically. On error nothing changes.
+    pub fn restore(&mut self, bytes: &[u8]) -> Result<(), EnvError> {
+        let state: EnvState = snapshot::decode(self.digest, bytes)?;
+        let resume = |e: String| EnvError::Snapshot(SnapshotError::Resume(e));
+        let episode = match state.episode {
+            None => None,
+            Some(s) => {
+                let vehicle = if s.draw.params == self.config.vehicle {
+                    self.base.clone()
+                } else {
+                    Arc::new(Vehicle::new(s.draw.params.clone()).map_err(|e| resume(e.to_string()))?)
+                };
+                let scenario = s.draw.scenario.build().map_err(|e| resume(e.to_string()))?;
+                let run = Run::resume(vehicle, scenario, s.run).map_err(|e| resume(e.to_string()))?;
+                let mut controller = self.controller()?;
+                if let Some(c) = controller.as_mut() {
+                    c.set_state(&s.controller).map_err(resume)?;
+                }
+                Some(Episode {
+                    draw: s.draw,
+                    run,
+                    controller,
+                    steps: s.steps,
+                    spool: s.spool,
+                    done: s.done,
+                })
+            }
+        };
+        self.rng = state.rng;
+        self.episode = episode;
+        Ok(())
+    }
+}
+
+fn context(run: &Run) -> ControlContext<'_> {
+    let vehicle = run.sim().vehicle();
+    ControlContext {
+        vehicle,
+        state: run.sim().state(),
+        time: run.sim().time(),
+        step: vehicle.params().integration.step,
+    }
+}

@@ -1,0 +1,100 @@
+//! The reward: named penalty terms whose sum is the reward.
+
+use serde::{Deserialize, Serialize};
+
+use super::config::RewardConfig;
+use crate::vehicle::measure::Measurements;
+
+/// Largest normalised envelope error that the envelope term counts; an
+/// envelope that cannot be measured (NaN) counts as this.
+const ENVELOPE_CAP: f64 = 10.0;
+
+/// The reward's terms, each ≤ 0. [`RewardTerms::total`] is the reward.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct RewardTerms {
+    /// −w_env Σ_sides min(|L − L0| / envelope_scale, 10)².
+    pub envelope: f64,
+    /// −w_T Σ_sides Σ_spans (excess of the span tension outside the band) /
+    /// tension_scale.
+    pub tension: f64,
+    /// −w_u Σ_sides (spool / spool_max)².
+    pub effort: f64,
+    /// −w_du Σ_sides ((spool − spool at the previous agent step) / spool_max)².
+    pub effort_rate: f64,
+    /// −derailment_penalty on a step that ends derailed, else 0.
+    pub derailment: f64,
+}
+
+impl RewardTerms {
+    /// The terms' names, in [`RewardTerms::values`] order.
+    pub const NAMES: [&'static str; 5] = [
+        "envelope",
+        "tension",
+        "effort",
+        "effort_rate",
+        "derailment",
+    ];
+
+    /// The terms in [`RewardTerms::NAMES`] order.
+    pub fn values(&self) -> [f64; 5] {
+        [
+            self.envelope,
+            self.tension,
+            self.effort,
+            self.effort_rate,
+            self.derailment,
+        ]
+    }
+
+    /// The reward: the terms summed left to right in [`RewardTerms::NAMES`]
+    /// order (so re-adding them in that order gives the same bits).
+    pub fn total(&self) -> f64 {
+        self.values().iter().sum()
+    }
+
+    /// The terms for the measurements `m` at the end of an agent step, with
+    /// the spool (m) acting at its end and at the end of the previous one,
+    /// and the valve range `spool_max` (m).
+    pub fn new(
+        config: &RewardConfig,
+        m: &Measurements,
+        spool: [f64; 2],
+        previous_spool: [f64; 2],
+        spool_max: f64,
+    ) -> Self {
+        let mut envelope = 0.0;
+        let mut tension = 0.0;
+        let [lo, hi] = config.tension_band;
+        for s in &m.sides {
+            let e = (s.envelope_error.abs() / config.envelope_scale).min(ENVELOPE_CAP);
+            let e = if e.is_nan() { ENVELOPE_CAP } else { e };
+            envelope += e * e;
+            // A span with no joint to measure (NaN) adds nothing.
+            tension += s
+                .span_tensions
+                .iter()
+                .filter(|t| t.is_finite())
+                .map(|&t| (t - hi).max(0.0) + (lo - t).max(0.0))
+                .sum::<f64>();
+        }
+        let square = |x: f64| x * x;
+        let effort = spool.iter().map(|&u| square(u / spool_max)).sum::<f64>();
+        let effort_rate = spool
+            .iter()
+            .zip(previous_spool)
+            .map(|(&u, v)| square((u - v) / spool_max))
+            .sum::<f64>();
+        let derailed = m.sides.iter().any(|s| s.derailed);
+        Self {
+            envelope: -config.envelope_weight * envelope,
+            tension: -config.tension_weight * tension / config.tension_scale,
+            effort: -config.effort_weight * effort,
+            effort_rate: -config.effort_rate_weight * effort_rate,
+            derailment: if derailed {
+                -config.derailment_penalty
+            } else {
+                0.0
+            },
+        }
+    }
+}

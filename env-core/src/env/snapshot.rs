@@ -1,0 +1,119 @@
+//! The bytes of an env snapshot: a header that says what they are, then the
+//! state in bincode.
+//!
+//! Layout: the 8-byte magic `TGENVSNP`, the format version (u32 LE), an
+//! FNV-1a digest of the env's config as JSON (u64 LE), the payload length
+//! (u64 LE), an FNV-1a checksum of the payload (u64 LE), then the payload.
+
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+use thiserror::Error;
+
+const MAGIC: &[u8; 8] = b"TGENVSNP";
+/// Bumped whenever the payload's layout changes.
+pub const FORMAT_VERSION: u32 = 1;
+const HEADER: usize = 8 + 4 + 8 + 8 + 8;
+
+/// Why bytes could not be restored.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum SnapshotError {
+    #[error("not an env snapshot: {len} bytes, shorter than the {HEADER}-byte header")]
+    TooShort { len: usize },
+    #[error("not an env snapshot: the bytes do not start with the magic `TGENVSNP`")]
+    BadMagic,
+    #[error("snapshot format version {found}, this build reads version {FORMAT_VERSION}")]
+    Version { found: u32 },
+    #[error(
+        "the snapshot was taken from an env with a different config (digest {found:016x}, this env's is {expected:016x})"
+    )]
+    ForeignConfig { found: u64, expected: u64 },
+    #[error("snapshot payload is {found} bytes, its header says {expected}")]
+    Length { found: usize, expected: u64 },
+    #[error("snapshot payload is corrupt: checksum {found:016x}, header says {expected:016x}")]
+    Checksum { found: u64, expected: u64 },
+    #[error("snapshot payload cannot be decoded: {0}")]
+    Decode(String),
+    #[error("snapshot cannot be encoded: {0}")]
+    Encode(String),
+    #[error("snapshot decodes, but its state cannot be resumed: {0}")]
+    Resume(String),
+}
+
+/// FNV-1a, 64-bit: a checksum against corruption, not an authenticator.
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+fn config() -> bincode::config::Configuration {
+    bincode::config::standard()
+}
+
+/// Encodes `payload` for an env whose config digests to `config_digest`.
+pub fn encode<T: Serialize>(config_digest: u64, payload: &T) -> Result<Vec<u8>, SnapshotError> {
+    let body = bincode::serde::encode_to_vec(payload, config())
+        .map_err(|e| SnapshotError::Encode(e.to_string()))?;
+    let mut out = Vec::with_capacity(HEADER + body.len());
+    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(&config_digest.to_le_bytes());
+    out.extend_from_slice(&(body.len() as u64).to_le_bytes());
+    out.extend_from_slice(&fnv1a(&body).to_le_bytes());
+    out.extend_from_slice(&body);
+    Ok(out)
+}
+
+/// Decodes bytes of [`encode`], checking them against `config_digest`.
+pub fn decode<T: DeserializeOwned>(config_digest: u64, bytes: &[u8]) -> Result<T, SnapshotError> {
+    if bytes.len() < HEADER {
+        return Err(SnapshotError::TooShort { len: bytes.len() });
+    }
+    if &bytes[..8] != MAGIC {
+        return Err(SnapshotError::BadMagic);
+    }
+    let u64_at = |i: usize| {
+        let mut b = [0u8; 8];
+        b.copy_from_slice(&bytes[i..i + 8]);
+        u64::from_le_bytes(b)
+    };
+    let mut v = [0u8; 4];
+    v.copy_from_slice(&bytes[8..12]);
+    let version = u32::from_le_bytes(v);
+    if version != FORMAT_VERSION {
+        return Err(SnapshotError::Version { found: version });
+    }
+    let digest = u64_at(12);
+    if digest != config_digest {
+        return Err(SnapshotError::ForeignConfig {
+            found: digest,
+            expected: config_digest,
+        });
+    }
+    let length = u64_at(20);
+    let body = &bytes[HEADER..];
+    if body.len() as u64 != length {
+        return Err(SnapshotError::Length {
+            found: body.len(),
+            expected: length,
+        });
+    }
+    let checksum = u64_at(28);
+    let found = fnv1a(body);
+    if found != checksum {
+        return Err(SnapshotError::Checksum {
+            found,
+            expected: checksum,
+        });
+    }
+    let (payload, used) = bincode::serde::decode_from_slice(body, config())
+        .map_err(|e| SnapshotError::Decode(e.to_string()))?;
+    if used != body.len() {
+        return Err(SnapshotError::Decode(format!(
+            "{} trailing bytes after the state",
+            body.len() - used
+        )));
+    }
+    Ok(payload)
+}
