@@ -127,7 +127,9 @@ struct EnvState {
 
 #[derive(Serialize, Deserialize)]
 struct EpisodeState {
-    draw: EpisodeDraw,
+    /// The [`EpisodeDraw`] as JSON (floats round-trip exactly): the
+    /// scenario's tagged enum is beyond bincode's serde support.
+    draw: String,
     run: RunSnapshot,
     controller: Vec<f64>,
     steps: u64,
@@ -650,7 +652,7 @@ impl Env {
         let state = EnvState {
             rng: self.rng.clone(),
             episode: self.episode.as_ref().map(|e| EpisodeState {
-                draw: e.draw.clone(),
+                draw: serde_json::to_string(&e.draw).unwrap_or_default(),
                 run: e.run.snapshot(),
                 controller: e.controller.as_ref().map_or(Vec::new(), |c| c.state()),
                 steps: e.steps,
@@ -669,19 +671,21 @@ impl Env {
         let episode = match state.episode {
             None => None,
             Some(s) => {
-                let vehicle = if s.draw.params == self.config.vehicle {
+                let draw: EpisodeDraw =
+                    serde_json::from_str(&s.draw).map_err(|e| resume(e.to_string()))?;
+                let vehicle = if draw.params == self.config.vehicle {
                     self.base.clone()
                 } else {
-                    Arc::new(Vehicle::new(s.draw.params.clone()).map_err(|e| resume(e.to_string()))?)
+                    Arc::new(Vehicle::new(draw.params.clone()).map_err(|e| resume(e.to_string()))?)
                 };
-                let scenario = s.draw.scenario.build().map_err(|e| resume(e.to_string()))?;
+                let scenario = draw.scenario.build().map_err(|e| resume(e.to_string()))?;
                 let run = Run::resume(vehicle, scenario, s.run).map_err(|e| resume(e.to_string()))?;
                 let mut controller = self.controller()?;
                 if let Some(c) = controller.as_mut() {
                     c.set_state(&s.controller).map_err(resume)?;
                 }
                 Some(Episode {
-                    draw: s.draw,
+                    draw,
                     run,
                     controller,
                     steps: s.steps,
