@@ -40,7 +40,9 @@ impl ControllerFactory for Controllers {
             ActionMode::Residual => Ok(Box::new(Residual {
                 pid: EnvelopePid::preset(vehicle, self.envelope),
             })),
-            ActionMode::Valve => Err("`valve` mode drives the spool directly; it has no controller".into()),
+            ActionMode::Valve => {
+                Err("`valve` mode drives the spool directly; it has no controller".into())
+            }
         }
     }
 }

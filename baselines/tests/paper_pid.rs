@@ -195,3 +195,38 @@ fn a_step_is_tracked_with_zero_steady_state_error() {
         );
     }
 }
+
+#[test]
+fn saturated_output_does_not_wind_up() {
+    use baselines::pid::{DiscretePid, PidGains};
+    let gains = PidGains {
+        kp: 1.0,
+        ki: 10.0,
+        kd: 0.0,
+    };
+    let mut pid = DiscretePid::new(gains, 0.01);
+    // A large error saturates the output at the limit: the sum stays put.
+    for _ in 0..100 {
+        assert_eq!(pid.update_limited(5.0, 0.0, 1.0, 1.0), 1.0);
+    }
+    assert_eq!(pid.state()[0], 0.0);
+    // With the plant's sign negative the output saturates low, likewise.
+    let mut pid = DiscretePid::new(gains, 0.01);
+    for _ in 0..100 {
+        assert_eq!(pid.update_limited(5.0, 0.0, -1.0, 1.0), -1.0);
+    }
+    assert_eq!(pid.state()[0], 0.0);
+    // Unsaturated, it integrates as eq. 32: u = Kp e + Ki T Σe.
+    let mut pid = DiscretePid::new(gains, 0.01);
+    let mut u = 0.0;
+    for _ in 0..3 {
+        u = pid.update_limited(0.01, 0.5, 1.0, 1.0);
+    }
+    assert!((u - (0.5 + 0.01 + 10.0 * 0.01 * 0.03)).abs() < 1e-15);
+    // An error that pulls back off the limit is integrated.
+    let mut pid = DiscretePid::new(gains, 0.01);
+    pid.set_state([50.0, 0.0]);
+    let before = pid.state()[0];
+    pid.update_limited(-0.1, 0.0, 1.0, 1.0);
+    assert_eq!(pid.state()[0], before - 0.1);
+}

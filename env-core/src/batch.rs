@@ -305,10 +305,12 @@ impl Batch {
                 .zip(b.final_infos.par_chunks_mut(INFO_LEN))
                 .zip(actions.par_chunks(ACTION_LEN))
                 .enumerate()
-                .map(|(index, (((((slot, obs), info), final_obs), final_info), action))| {
-                    step_slot(slot, mode, action, obs, info, final_obs, final_info)
-                        .map_err(|source| BatchError::Env { index, source })
-                })
+                .map(
+                    |(index, (((((slot, obs), info), final_obs), final_info), action))| {
+                        step_slot(slot, mode, action, obs, info, final_obs, final_info)
+                            .map_err(|source| BatchError::Env { index, source })
+                    },
+                )
                 .collect()
         });
         self.gather();

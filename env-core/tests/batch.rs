@@ -95,10 +95,7 @@ fn same_step_keeps_the_final_observation_and_info() {
                 // The last step's observation and info went to the final
                 // buffers; the observation returned is the next episode's.
                 assert_eq!(b.buffers().final_observations, obs);
-                assert_eq!(
-                    b.buffers().final_infos[column("episode_step")],
-                    3.0
-                );
+                assert_eq!(b.buffers().final_infos[column("episode_step")], 3.0);
                 assert_eq!(b.buffers().rewards[0], t.reward);
                 assert_eq!(b.buffers().observations, nth_reset_obs(4, 1));
             }
@@ -161,7 +158,9 @@ fn results_do_not_depend_on_the_thread_count() {
         b.reset(Some(10), &ResetOptions::default(), None).unwrap();
         let mut out: Vec<u64> = Vec::new();
         for k in 0..20 {
-            let actions: Vec<f32> = (0..6).map(|i| ((k * 7 + i * 3) % 11) as f32 / 5.0 - 1.0).collect();
+            let actions: Vec<f32> = (0..6)
+                .map(|i| ((k * 7 + i * 3) % 11) as f32 / 5.0 - 1.0)
+                .collect();
             b.step(&actions).unwrap();
             let buf = b.buffers();
             out.extend(buf.observations.iter().map(|x| u64::from(x.to_bits())));
@@ -207,13 +206,25 @@ fn bad_input_is_refused_before_anything_steps() {
     assert!(e.to_string().contains("env 1"), "{e}");
     assert_eq!(before, b.env(0).unwrap().snapshot().unwrap());
     assert!(matches!(
-        Batch::new(three_steps(), Arc::new(NoControllers), 0, 1, AutoresetMode::NextStep),
+        Batch::new(
+            three_steps(),
+            Arc::new(NoControllers),
+            0,
+            1,
+            AutoresetMode::NextStep
+        ),
         Err(BatchError::NumEnvs(0))
     ));
     let mut residual = three_steps();
     residual.action_mode = ActionMode::Residual;
     assert!(matches!(
-        Batch::new(residual, Arc::new(NoControllers), 1, 1, AutoresetMode::NextStep),
+        Batch::new(
+            residual,
+            Arc::new(NoControllers),
+            1,
+            1,
+            AutoresetMode::NextStep
+        ),
         Err(BatchError::Env {
             index: 0,
             source: EnvError::Controller { .. }

@@ -80,8 +80,8 @@ fn reward_terms_sum_exactly_and_match_an_independent_recomputation() {
         assert!((terms.effort_rate + w.effort_rate_weight * rate).abs() < 1e-12);
         spool_before = t.info.spool;
         // In valve mode the spool follows the clipped action at once.
-        for s in 0..2 {
-            assert!((t.info.spool[s] - f64::from(a[s]) * spool_max).abs() < 1e-12);
+        for (spool, a) in t.info.spool.iter().zip(a) {
+            assert!((spool - f64::from(a) * spool_max).abs() < 1e-12);
         }
         assert!(terms.values().iter().all(|v| *v <= 0.0));
     }
@@ -106,14 +106,19 @@ fn observations_stay_in_bounds_over_random_episodes() {
     let mut at_bound = vec![0usize; n];
     let mut samples = 0usize;
     for episode in 0..2 {
-        env.reset(Some(100 + episode), &ResetOptions::default()).unwrap();
+        env.reset(Some(100 + episode), &ResetOptions::default())
+            .unwrap();
         for _ in 0..400 {
             let a = [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)];
             let (obs, t) = env.step(&a).unwrap();
             assert!(!t.info.non_finite);
             samples += 1;
             for (k, o) in obs.iter().enumerate() {
-                assert!(o.is_finite() && o.abs() <= OBS_BOUND, "{} = {o}", env.features()[k].name);
+                assert!(
+                    o.is_finite() && o.abs() <= OBS_BOUND,
+                    "{} = {o}",
+                    env.features()[k].name
+                );
                 if o.abs() == OBS_BOUND {
                     at_bound[k] += 1;
                 }
@@ -198,10 +203,16 @@ fn snapshot_continues_bit_identically_and_garbage_is_rejected() {
     let last = flipped.len() - 1;
     flipped[last] ^= 1;
     assert!(matches!(err(&flipped), SnapshotError::Checksum { .. }));
-    assert!(matches!(err(&bytes[..bytes.len() - 3]), SnapshotError::Length { .. }));
+    assert!(matches!(
+        err(&bytes[..bytes.len() - 3]),
+        SnapshotError::Length { .. }
+    ));
     let mut version = bytes.clone();
     version[8] = 99;
-    assert!(matches!(err(&version), SnapshotError::Version { found: 99 }));
+    assert!(matches!(
+        err(&version),
+        SnapshotError::Version { found: 99 }
+    ));
     // A snapshot of an env with another config is foreign.
     let mut other = Env::valve_mode(flat(3.0)).unwrap();
     assert!(matches!(
@@ -210,7 +221,10 @@ fn snapshot_continues_bit_identically_and_garbage_is_rejected() {
     ));
     // After all those failures the env still continues as before.
     restored.restore(&bytes).unwrap();
-    assert_eq!(original, roll(&mut restored, &mut rng_at_snapshot.clone(), 25));
+    assert_eq!(
+        original,
+        roll(&mut restored, &mut rng_at_snapshot.clone(), 25)
+    );
 }
 
 #[test]
@@ -221,7 +235,10 @@ fn bad_actions_are_errors_and_out_of_range_ones_are_clipped() {
     let before = env.snapshot().unwrap();
     assert!(matches!(
         env.step(&[0.0]),
-        Err(EnvError::ActionLength { got: 1, expected: 2 })
+        Err(EnvError::ActionLength {
+            got: 1,
+            expected: 2
+        })
     ));
     assert!(matches!(
         env.step(&[0.0, f32::NAN]),
@@ -232,7 +249,10 @@ fn bad_actions_are_errors_and_out_of_range_ones_are_clipped() {
         Err(EnvError::ActionNotFinite { index: 0, .. })
     ));
     let message = env.step(&[0.0, f32::NAN]).unwrap_err().to_string();
-    assert!(message.contains("action[1]") && message.contains("NaN"), "{message}");
+    assert!(
+        message.contains("action[1]") && message.contains("NaN"),
+        "{message}"
+    );
     // Nothing moved.
     assert_eq!(before, env.snapshot().unwrap());
     // 5 is clipped to 1, bit for bit.
@@ -292,7 +312,9 @@ fn config_errors_name_the_field() {
     assert_eq!(c.action_mode, ActionMode::Residual);
     assert_eq!(c.control_period, 0.02);
     // Modes that need a controller say so when none is given.
-    let e = Env::new(c, Arc::new(NoControllers)).unwrap_err().to_string();
+    let e = Env::new(c, Arc::new(NoControllers))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("residual"), "{e}");
 }
 

@@ -254,3 +254,54 @@ fn bad_road_parameters_are_rejected() {
             .starts_with("obstacles.run_up = 0")
     );
 }
+
+#[test]
+fn bumps_add_onto_a_random_road_from_the_rough_section_start() {
+    use env_core::road::Bump;
+    use env_core::scenario::ScenarioSpec;
+    let plain = ScenarioSpec::class_d(20.0, 4).build().unwrap();
+    let bump = Bump {
+        start: 20.0,
+        height: 0.1,
+        base: 1.0,
+    };
+    let spec = ScenarioSpec::Iso8608 {
+        class: RoadClass::D,
+        speed_kmh: 20.0,
+        length: 200.0,
+        seed: 4,
+        bumps: vec![bump],
+    };
+    let bumped = spec.build().unwrap();
+    assert!(bumped.name.ends_with("1bumps"));
+    // The rough section starts where the scenario's end, less its length,
+    // says; the bump's apex sits 20.5 m into it, 0.1 m above the road.
+    let lead_in = plain.end_x - 200.0;
+    let dx = bumped.road.left.dx();
+    for (x, extra) in [
+        (lead_in + 20.5, 0.1),
+        (lead_in + 20.2, 0.04),
+        (lead_in + 19.9, 0.0),
+        (lead_in + 21.1, 0.0),
+    ] {
+        // On grid points the interpolation is exact.
+        let x = (x / dx).round() * dx;
+        for side in [env_core::Side::Left, env_core::Side::Right] {
+            let d = bumped.road.side(side).height(x) - plain.road.side(side).height(x);
+            assert!((d - extra).abs() < 1e-9, "at {x} m: {d} m, not {extra}");
+        }
+    }
+    let bad = ScenarioSpec::Iso8608 {
+        class: RoadClass::D,
+        speed_kmh: 20.0,
+        length: 200.0,
+        seed: 4,
+        bumps: vec![Bump { base: 0.0, ..bump }],
+    };
+    assert!(
+        bad.build()
+            .unwrap_err()
+            .to_string()
+            .contains("bump.base = 0")
+    );
+}

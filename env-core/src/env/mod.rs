@@ -442,10 +442,8 @@ impl Env {
             None => self.draw_scenario(rng),
         };
         let i = &self.config.initial;
-        let (mut heave_rate, mut pitch_rate) = (
-            i.heave_rate_std * normals[0],
-            i.pitch_rate_std * normals[1],
-        );
+        let (mut heave_rate, mut pitch_rate) =
+            (i.heave_rate_std * normals[0], i.pitch_rate_std * normals[1]);
         if !options.randomise {
             factors = [1.0; 6];
             slack = 0.0;
@@ -503,7 +501,8 @@ impl Env {
                 let class = mix.classes[rng.random_range(0..mix.classes.len())];
                 let mut uniform = |r: [f64; 2]| r[0] + (r[1] - r[0]) * rng.random::<f64>();
                 let speed_kmh = uniform(mix.speed_kmh);
-                let count = (uniform([0.0, mix.max_bumps as f64 + 1.0]) as usize).min(mix.max_bumps);
+                let count =
+                    (uniform([0.0, mix.max_bumps as f64 + 1.0]) as usize).min(mix.max_bumps);
                 let bumps = (0..count)
                     .map(|_| Bump {
                         // 5 m clear of the rough section's ends.
@@ -679,7 +678,8 @@ impl Env {
                     Arc::new(Vehicle::new(draw.params.clone()).map_err(|e| resume(e.to_string()))?)
                 };
                 let scenario = draw.scenario.build().map_err(|e| resume(e.to_string()))?;
-                let run = Run::resume(vehicle, scenario, s.run).map_err(|e| resume(e.to_string()))?;
+                let run =
+                    Run::resume(vehicle, scenario, s.run).map_err(|e| resume(e.to_string()))?;
                 let mut controller = self.controller()?;
                 if let Some(c) = controller.as_mut() {
                     c.set_state(&s.controller).map_err(resume)?;

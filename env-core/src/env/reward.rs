@@ -27,13 +27,8 @@ pub struct RewardTerms {
 
 impl RewardTerms {
     /// The terms' names, in [`RewardTerms::values`] order.
-    pub const NAMES: [&'static str; 5] = [
-        "envelope",
-        "tension",
-        "effort",
-        "effort_rate",
-        "derailment",
-    ];
+    pub const NAMES: [&'static str; 5] =
+        ["envelope", "tension", "effort", "effort_rate", "derailment"];
 
     /// The terms in [`RewardTerms::NAMES`] order.
     pub fn values(&self) -> [f64; 5] {
