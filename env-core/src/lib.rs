@@ -15,7 +15,7 @@
 //! - [`integrate`]: fixed-step integrators.
 //! - [`render`]: a side-view picture of both track systems.
 //! - [`control`]: the interface of physics-rate tensioner controllers.
-//! - [`env`]: the RL environment, [`env::Env`].
+//! - [`env`](mod@env): the RL environment, [`env::Env`].
 //! - [`batch`]: N envs stepped in parallel, with autoreset.
 
 pub mod batch;

@@ -212,11 +212,13 @@ impl TensionerController for Commanded<'_> {
 /// Sampled at the end of each agent step, a sum of penalties, each in
 /// `info.reward_terms`:
 ///
-/// r = −w_env Σ_sides min(|L − L0| / envelope_scale, 10)²
-///     − w_T Σ_sides Σ_spans (max(0, T − T_high) + max(0, T_low − T)) / tension_scale
-///     − w_u Σ_sides (spool / spool_max)²
-///     − w_du Σ_sides (Δspool / spool_max)²
+/// ```text
+/// r = − w_env Σ_sides min(|L − L0| / envelope_scale, 10)²
+///     − w_T   Σ_sides Σ_spans (max(0, T − T_high) + max(0, T_low − T)) / tension_scale
+///     − w_u   Σ_sides (spool / spool_max)²
+///     − w_du  Σ_sides (Δspool / spool_max)²
 ///     − derailment_penalty · [derailed]
+/// ```
 ///
 /// with the weights and scales of [`RewardConfig`] (defaults: w_env = 1,
 /// envelope_scale = 0.01 m, w_T = 0.1, band 10–80 kN, tension_scale = 10 kN,
