@@ -17,6 +17,7 @@
 //! - [`control`]: the interface of physics-rate tensioner controllers.
 //! - [`env`](mod@env): the RL environment, [`env::Env`].
 //! - [`batch`]: N envs stepped in parallel, with autoreset.
+//! - [`metrics`]: per-episode metrics of a tensioner.
 
 pub mod batch;
 pub mod control;
@@ -26,6 +27,7 @@ pub mod error;
 pub mod fastmath;
 pub mod hydraulics;
 pub mod integrate;
+pub mod metrics;
 pub mod params;
 pub mod render;
 pub mod road;

@@ -2,12 +2,14 @@
 
 use clap::{Parser, Subcommand};
 
+mod bench;
 mod envelope;
 mod render;
 mod road;
 mod run;
 mod scenario_args;
 mod static_solve;
+mod tune;
 
 /// Command-line tools over the tensiongym model (SI units throughout).
 #[derive(Parser)]
@@ -31,6 +33,11 @@ enum Command {
     /// Drive a scenario to a time and draw both track systems (PNG).
     #[command(allow_negative_numbers = true)]
     Render(render::Args),
+    /// Run controllers × scenarios × seeds; write metrics (JSON, CSV) and figures.
+    #[command(allow_negative_numbers = true)]
+    Bench(bench::Args),
+    /// Search the envelope PID's gains with a genetic algorithm (the paper's method).
+    Tune(tune::Args),
     /// The static solve: tune preloads and e so the vehicle rests at its design targets.
     #[command(name = "static", allow_negative_numbers = true)]
     Static(static_solve::Args),
@@ -44,6 +51,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Static(args) => static_solve::run(args),
         Command::Run(args) => run::run(args),
         Command::Render(args) => render::run(args),
+        Command::Bench(args) => bench::run(args),
+        Command::Tune(args) => tune::run(args),
     }
 }
 

@@ -6,6 +6,8 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::Context;
+use baselines::bench::ControllerKind;
+use env_core::vehicle::Vehicle;
 use env_core::vehicle::measure::{Measurements, UPPER_SPANS};
 use env_core::vehicle::params::Scheme;
 use env_core::vehicle::run::Run;
@@ -13,19 +15,14 @@ use serde_json::json;
 
 use super::scenario_args::ScenarioArgs;
 
-#[derive(Clone, Copy, clap::ValueEnum)]
-enum Tensioner {
-    /// The paper's fixed tensioner: valve closed, no leakage.
-    Locked,
-}
-
 #[derive(clap::Args)]
 pub struct Args {
     #[command(flatten)]
     scenario: ScenarioArgs,
-    /// Tensioner control.
-    #[arg(long, value_enum, default_value = "locked")]
-    tensioner: Tensioner,
+    /// Tensioner control: locked (valve closed, no leakage), envelope-pid,
+    /// envelope-pid-paper, huh or link.
+    #[arg(long, default_value = "locked")]
+    tensioner: ControllerKind,
     /// Write one row per 0.01 s here.
     #[arg(long)]
     csv: Option<PathBuf>,
@@ -94,7 +91,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let scheme = params.integration.scheme;
     let h = params.integration.step;
     let spec = args.scenario.spec();
-    let Tensioner::Locked = args.tensioner;
+    let nominal = Vehicle::new(params.clone()).context("invalid parameters")?;
+    let mut controller = args.tensioner.build(&nominal).map_err(anyhow::Error::msg)?;
     let mut run = Run::new(params, &spec).context("cannot start the run")?;
     let mut out = match &args.csv {
         Some(path) => {
@@ -126,7 +124,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         if run.finished() {
             break;
         }
-        if let Err(e) = run.step() {
+        if let Err(e) = run.step_with(controller.as_mut()) {
             failure = Some(e);
             break;
         }
@@ -140,6 +138,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.json {
         let summary = json!({
             "scenario": run.scenario().name,
+            "tensioner": args.tensioner.name(),
             "integrator": match scheme { Scheme::Rk4 => "rk4", Scheme::Symplectic => "symplectic" },
             "step_s": h,
             "sim_seconds": sim_seconds,

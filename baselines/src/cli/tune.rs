@@ -1,0 +1,107 @@
+//! `tensiongym-sim tune`: the genetic-algorithm search for the envelope
+//! PID's gains (see `baselines::tune`).
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use baselines::bench::Settings;
+use baselines::tune::{self, TuneSettings};
+
+#[derive(clap::Args)]
+pub struct Args {
+    /// Seed of the search (and of the class-D road).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Write the gains and the search record here (TOML).
+    #[arg(long)]
+    out: PathBuf,
+    /// Candidates per generation.
+    #[arg(long, default_value_t = 16)]
+    population: usize,
+    /// Generations.
+    #[arg(long, default_value_t = 10)]
+    generations: usize,
+    /// Rough-section length of the class-D road (m).
+    #[arg(long, default_value_t = 60.0)]
+    length: f64,
+    /// Length of the obstacle run (s).
+    #[arg(long, default_value_t = 10.0)]
+    duration: f64,
+    /// Worker threads (0: one per core).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    if args.population < 4 || args.population > 1000 {
+        bail!("--population {}: must be 4 … 1000", args.population);
+    }
+    if args.generations == 0 || args.generations > 1000 {
+        bail!("--generations {}: must be 1 … 1000", args.generations);
+    }
+    if !(args.length > 0.0 && args.length <= 10_000.0) {
+        bail!(
+            "--length {}: must be above 0 and at most 10000 m",
+            args.length
+        );
+    }
+    if !(args.duration > 0.0 && args.duration <= 3600.0) {
+        bail!(
+            "--duration {}: must be above 0 and at most 3600 s",
+            args.duration
+        );
+    }
+    std::fs::write(&args.out, "")
+        .with_context(|| format!("cannot write --out {}", args.out.display()))?;
+    let settings = TuneSettings {
+        population: args.population,
+        generations: args.generations,
+        seed: args.seed,
+        ..TuneSettings::default()
+    };
+    let runs = Settings {
+        params: env_core::VehicleParams::default(),
+        length: args.length,
+        duration: args.duration,
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads)
+        .build()
+        .context("cannot build the thread pool")?;
+    let start = Instant::now();
+    let result = pool.install(|| {
+        tune::search(&settings, &runs, &|generation, best, g| {
+            eprintln!(
+                "generation {generation:>3}: best J = {best:.4}  (Kp {:.4e}, Ki {:.4e}, Kd {:.4e})  {:.0} s",
+                g.kp,
+                g.ki,
+                g.kd,
+                start.elapsed().as_secs_f64()
+            );
+        })
+    });
+    let command = std::env::args().collect::<Vec<_>>().join(" ");
+    let record = serde_json::json!({
+        "gains": result.gains,
+        "search": {
+            "objective": result.objective,
+            "history": result.history,
+            "evaluations": result.evaluations,
+            "seed": args.seed,
+            "population": args.population,
+            "generations": args.generations,
+            "class_d_length_m": args.length,
+            "obstacle_duration_s": args.duration,
+            "wall_seconds": start.elapsed().as_secs_f64(),
+        }
+    });
+    let text = format!(
+        "# {command}\n# J = sum over the obstacles and class D at 20 km/h of RMS|L - L0| / 1 mm + RMS(spool) / spool_max; 1000 per failed run.\n{}",
+        toml::to_string(&record)?
+    );
+    std::fs::write(&args.out, &text)
+        .with_context(|| format!("cannot write --out {}", args.out.display()))?;
+    print!("{text}");
+    Ok(())
+}

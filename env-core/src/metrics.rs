@@ -1,0 +1,184 @@
+//! Per-episode metrics of a tensioner: what the baselines harness reports
+//! for every controller and what the env returns at an episode's end, from
+//! the same code, so that a Python policy and a Rust controller are measured
+//! identically.
+//!
+//! Samples are measurements taken at a fixed interval (the env's control
+//! period, or 0.01 s in the harness). Keys say what they are and their unit;
+//! per-side keys end in `_left` / `_right`.
+
+use serde::{Deserialize, Serialize};
+
+use crate::env::observation::SPAN_NAMES;
+use crate::vehicle::measure::{Measurements, UPPER_SPANS};
+
+/// Count, mean and spread of a stream (Welford's update: no cancellation
+/// for a chain length of 15.5 m that varies by tenths of a millimetre).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+struct Moments {
+    count: u64,
+    mean: f64,
+    /// Σ (x − mean)².
+    m2: f64,
+}
+
+impl Moments {
+    fn push(&mut self, x: f64) {
+        self.count += 1;
+        let d = x - self.mean;
+        self.mean += d / self.count as f64;
+        self.m2 += d * (x - self.mean);
+    }
+
+    fn mean(&self) -> f64 {
+        if self.count > 0 { self.mean } else { f64::NAN }
+    }
+
+    /// Population standard deviation.
+    fn std(&self) -> f64 {
+        if self.count > 0 {
+            (self.m2 / self.count as f64).sqrt()
+        } else {
+            f64::NAN
+        }
+    }
+}
+
+/// Running sums of one side.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+struct SideSums {
+    /// |L − L0| of every sample (m): kept whole for the percentile.
+    envelope_errors: Vec<f64>,
+    envelope_squares: f64,
+    tension_peak: [f64; UPPER_SPANS],
+    tension: [Moments; UPPER_SPANS],
+    chain: Moments,
+    wheel_off_time: f64,
+    disengagements: u64,
+    on_tips: bool,
+    derailed: bool,
+    spool_squares: f64,
+}
+
+/// Accumulates an episode's metrics sample by sample.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeMetrics {
+    sides: [SideSums; 2],
+    samples: u64,
+    /// Sample interval (s).
+    interval: f64,
+    acceleration_squares: f64,
+    heave_peak: f64,
+}
+
+impl EpisodeMetrics {
+    /// Metrics of samples taken every `interval` seconds.
+    pub fn new(interval: f64) -> Self {
+        Self {
+            interval,
+            ..Self::default()
+        }
+    }
+
+    /// Adds one sample.
+    pub fn record(&mut self, m: &Measurements) {
+        self.samples += 1;
+        for (sums, s) in self.sides.iter_mut().zip(&m.sides) {
+            // An unmeasurable envelope counts as a large error, not as none.
+            let e = if s.envelope_error.is_nan() {
+                f64::INFINITY
+            } else {
+                s.envelope_error.abs()
+            };
+            sums.envelope_errors.push(e);
+            sums.envelope_squares += e * e;
+            for (k, &t) in s.span_tensions.iter().enumerate() {
+                if t.is_finite() {
+                    sums.tension_peak[k] = sums.tension_peak[k].max(t);
+                    sums.tension[k].push(t);
+                }
+            }
+            sums.chain.push(s.chain_length);
+            if s.wheel_contact.iter().any(|c| !c) {
+                sums.wheel_off_time += self.interval;
+            }
+            let on_tips = s.pins_on_tips > 0;
+            if on_tips && !sums.on_tips {
+                sums.disengagements += 1;
+            }
+            sums.on_tips = on_tips;
+            sums.derailed |= s.derailed;
+            sums.spool_squares += s.spool * s.spool;
+        }
+        self.acceleration_squares += m.vertical_acceleration * m.vertical_acceleration;
+        self.heave_peak = self.heave_peak.max(m.heave.abs());
+    }
+
+    /// Samples recorded.
+    pub fn samples(&self) -> u64 {
+        self.samples
+    }
+
+    /// The metrics as (key, value) pairs in a fixed order; NaN where there
+    /// were no samples.
+    pub fn values(&self) -> Vec<(String, f64)> {
+        let n = self.samples as f64;
+        let mean = |sum: f64, count: f64| if count > 0.0 { sum / count } else { f64::NAN };
+        let mut out = Vec::new();
+        for (sums, side) in self.sides.iter().zip(["left", "right"]) {
+            let mut sorted = sums.envelope_errors.clone();
+            sorted.sort_by(f64::total_cmp);
+            let p95 = if sorted.is_empty() {
+                f64::NAN
+            } else {
+                // Nearest rank.
+                sorted[((0.95 * sorted.len() as f64).ceil() as usize).clamp(1, sorted.len()) - 1]
+            };
+            out.push((
+                format!("L_err_rms_m_{side}"),
+                mean(sums.envelope_squares, n).sqrt(),
+            ));
+            out.push((
+                format!("L_err_max_m_{side}"),
+                sorted.last().copied().unwrap_or(f64::NAN),
+            ));
+            out.push((format!("L_err_p95_m_{side}"), p95));
+            for (k, span) in SPAN_NAMES.iter().enumerate() {
+                let t = &sums.tension[k];
+                out.push((
+                    format!("span_tension_peak_N_{span}_{side}"),
+                    if t.count > 0 {
+                        sums.tension_peak[k]
+                    } else {
+                        f64::NAN
+                    },
+                ));
+                out.push((format!("span_tension_mean_N_{span}_{side}"), t.mean()));
+                out.push((format!("span_tension_std_N_{span}_{side}"), t.std()));
+            }
+            out.push((format!("chain_length_std_m_{side}"), sums.chain.std()));
+            out.push((format!("wheel_off_time_s_{side}"), sums.wheel_off_time));
+            out.push((
+                format!("tooth_disengagements_{side}"),
+                sums.disengagements as f64,
+            ));
+            out.push((
+                format!("derailed_{side}"),
+                f64::from(u8::from(sums.derailed)),
+            ));
+            out.push((
+                format!("spool_rms_m_{side}"),
+                mean(sums.spool_squares, n).sqrt(),
+            ));
+        }
+        out.push((
+            "vertical_accel_rms_m_s2".into(),
+            mean(self.acceleration_squares, n).sqrt(),
+        ));
+        out.push((
+            "heave_peak_m".into(),
+            if n > 0.0 { self.heave_peak } else { f64::NAN },
+        ));
+        out
+    }
+}

@@ -1,0 +1,96 @@
+"""The tensiongym-sim bench and tune contracts (issue 5), from outside the
+binary: a short bench run writes every metric column and figure, the
+aggregates are the means of the rows, and bad arguments fail cleanly."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+from conftest import run
+from test_sim_cli import assert_clean_failure
+
+SIDES = ("left", "right")
+SPANS = ("sprocket", "roller1", "roller2", "roller3", "idler")
+PER_SIDE = (
+    ["L_err_rms_m", "L_err_max_m", "L_err_p95_m", "chain_length_std_m", "wheel_off_time_s", "tooth_disengagements", "derailed", "spool_rms_m"]
+    + [f"span_tension_{stat}_N_{span}" for span in SPANS for stat in ("peak", "mean", "std")]
+)
+COLUMNS = ["controller", "scenario", "seed", "vertical_accel_rms_m_s2", "heave_peak_m"] + [f"{m}_{s}" for m in PER_SIDE for s in SIDES]
+FIGURES = [
+    "fig08_idler_vs_theta_ref.png",
+    "fig09_envelope_length.png",
+    "fig10_robustness.png",
+    "fig13_span_tensions.png",
+    "fig14_ride.png",
+    "fig15_L_distributions.png",
+]
+
+
+def test_a_short_bench_writes_every_metric_and_figure(sim: Path, tmp_path: Path) -> None:
+    out = tmp_path / "bench"
+    proc = run(
+        sim, "bench", "--controllers", "envelope-pid,locked,huh,link", "--scenarios", "obstacles,d30",
+        "--seeds", "1..2", "--length", "15", "--duration", "7", "--out", str(out),
+    )
+    assert proc.returncode == 0, proc.stderr
+    with (out / "metrics.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    for column in COLUMNS:
+        assert column in rows[0], column
+    runs = [r for r in rows if r["seed"] != "mean"]
+    means = [r for r in rows if r["seed"] == "mean"]
+    # 4 controllers × 2 scenarios × 2 seeds, plus the 3 robustness runs.
+    assert len(runs) == 4 * 2 * 2 + 3
+    assert {r["scenario"] for r in runs} >= {"obstacles", "d30", "obstacles_Kq+50%", "obstacles_Kc-50%", "obstacles_Ctc+100%"}
+    # The aggregates are the means over the seeds, recomputed here.
+    for mean in means:
+        members = [r for r in runs if r["controller"] == mean["controller"] and r["scenario"] == mean["scenario"]]
+        assert int(float(mean["seeds"])) == len(members)
+        for key in ("L_err_rms_m_left", "span_tension_peak_N_idler_right", "vertical_accel_rms_m_s2"):
+            expected = sum(float(m[key]) for m in members) / len(members)
+            assert math.isclose(float(mean[key]), expected, rel_tol=1e-9), key
+    # Metrics are physical: an RMS is no larger than the max, the p95 lies
+    # between them, and tensions are tens of kilonewtons.
+    for r in runs:
+        for side in SIDES:
+            rms, p95, peak = (float(r[f"L_err_{k}_m_{side}"]) for k in ("rms", "p95", "max"))
+            assert 0 <= rms <= peak and p95 <= peak
+            assert 5e3 < float(r[f"span_tension_mean_N_roller2_{side}"]) < 1e5
+    # The obstacle course is the same for every seed.
+    obstacle_runs = [r for r in runs if r["scenario"] == "obstacles" and r["controller"] == "locked"]
+    assert obstacle_runs[0]["L_err_rms_m_left"] == obstacle_runs[1]["L_err_rms_m_left"]
+    data = json.loads((out / "metrics.json").read_text())
+    assert len(data["rows"]) == len(runs) and len(data["aggregates"]) == len(means)
+    assert data["meta"]["seeds"] == [1, 2]
+    for name in FIGURES:
+        png = (out / name).read_bytes()
+        assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 5000, name
+    # The headline table names every controller.
+    for controller in ("envelope-pid", "locked", "huh", "link"):
+        assert controller in proc.stdout
+
+
+def test_bench_rejects_bad_arguments(sim: Path, tmp_path: Path) -> None:
+    out = str(tmp_path / "b")
+    assert_clean_failure(run(sim, "bench", "--controllers", "pid", "--out", out), "unknown controller `pid`")
+    assert_clean_failure(run(sim, "bench", "--scenarios", "d", "--out", out), "unknown scenario `d`")
+    assert_clean_failure(run(sim, "bench", "--scenarios", "d200", "--out", out), "at most 80 km/h")
+    assert_clean_failure(run(sim, "bench", "--seeds", "5..1", "--out", out), "the range is empty")
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    assert_clean_failure(run(sim, "bench", "--out", str(blocker / "sub")), "cannot create --out")
+
+
+def test_tune_is_seeded(sim: Path, tmp_path: Path) -> None:
+    outs = []
+    for k in range(2):
+        out = tmp_path / f"gains{k}.toml"
+        proc = run(sim, "tune", "--seed", "3", "--population", "4", "--generations", "2", "--length", "5", "--duration", "2", "--out", str(out))
+        assert proc.returncode == 0, proc.stderr
+        outs.append(out.read_text())
+    gains = [[line for line in text.splitlines() if line.startswith(("kp", "ki", "kd"))] for text in outs]
+    assert len(gains[0]) == 3 and gains[0] == gains[1]
+    assert_clean_failure(run(sim, "tune", "--population", "2", "--out", str(tmp_path / "g.toml")), "--population 2")
