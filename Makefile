@@ -43,7 +43,8 @@ demo: build
 	./target/release/tensiongym-sim run --scenario obstacles --tensioner locked --csv $(OUT)/obstacles_locked.csv --json
 	./target/release/tensiongym-sim render --scenario obstacles --time 5.5 --png $(OUT)/obstacles_5.5s.png
 	./target/release/tensiongym-sim render --scenario obstacles --time 6.6 --png $(OUT)/obstacles_6.6s.png
-	@echo "wrote road profiles, the obstacle-course log and two side views to $(OUT)/"
+	./target/release/tensiongym-sim bench --controllers envelope-pid,locked,huh,link --scenarios obstacles,d20 --seeds 1..1 --length 100 --out $(OUT)/bench
+	@echo "wrote road profiles, the obstacle-course log, two side views, and the controller comparison (metrics and figures in $(OUT)/bench) to $(OUT)/"
 
 clean:
 	$(CARGO) clean

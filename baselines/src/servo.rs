@@ -15,15 +15,19 @@ use crate::pid::{DiscretePid, PidGains};
 /// travel): the plant's sign is negative.
 pub const PLANT_SIGN: f64 = -1.0;
 
-/// Gains for this vehicle, u in metres of spool per radian of θ error. The
-/// open valve makes the arm an integrator, dθ/dt ≈ −Kq x_v / (A |dL1/dθ|)
-/// ≈ −2.7e3 rad/s per metre at θ0, so Kp = 0.011 puts the crossover near
-/// 30 rad/s, well below the oil column's resonance; the integral zero sits
-/// a factor 5 lower. Chosen by hand from that model, not yet by the tuner.
+/// Gains for this vehicle, u in metres of spool per radian of θ error:
+/// the genetic-algorithm search of [`crate::tune`],
+/// `tensiongym-sim tune --seed 1 --out baselines/gains/tuned.toml` (16
+/// candidates, 10 generations, 337 s on this project's 2-core machine;
+/// the record is in `baselines/gains/tuned.toml`), rounded to 4 digits.
+/// For scale: the open valve makes the arm an integrator, dθ/dt ≈
+/// −Kq x_v / (A |dL1/dθ|) ≈ −2.7e3 rad/s per metre at θ0, so Kp = 0.0577
+/// puts the crossover near 160 rad/s; the derivative term damps the loop
+/// that closes through the suspension (see the README).
 pub const TUNED: PidGains = PidGains {
-    kp: 0.011,
-    ki: 0.065,
-    kd: 0.0,
+    kp: 0.05768,
+    ki: 0.002518,
+    kd: 3.877e-4,
 };
 
 /// The servo's state for both sides.

@@ -7,7 +7,10 @@
 //!     + 1000 per run that derails or becomes non-finite,
 //!
 //! with the RMS over both sides and the run's metrics window, on the
-//! obstacle course and a class-D road at 20 km/h. Genes are log10 of each
+//! obstacle course, a class-D road at 20 km/h, and flat road at 0.1 km/h,
+//! nearly parked (where only a loop that excites the vehicle by itself has
+//! an error: searches without it, or with flat road at 20 km/h instead,
+//! chose gains that rock the parked hull at about 1.3 Hz, growing). Genes are log10 of each
 //! gain within [`Bounds`]; selection is by binary tournament, crossover is
 //! BLX-0.5 per gene, mutation adds N(0, σ²) decades to each gene with
 //! probability 1/3, and the best `elite` carry over unchanged. The same seed
@@ -69,7 +72,11 @@ impl Default for TuneSettings {
             effort_weight: 1.0,
             bounds: Bounds::default(),
             seed: 1,
-            scenarios: vec![ScenarioKind::Obstacles, ScenarioKind::ClassD(20.0)],
+            scenarios: vec![
+                ScenarioKind::Obstacles,
+                ScenarioKind::ClassD(20.0),
+                ScenarioKind::Parked,
+            ],
         }
     }
 }

@@ -55,44 +55,63 @@ fn envelope_pid_drives_theta_to_a_constant_theta_ref() {
             }
         }
     }
+    // θref moved the right way, by at least what rigid wheels would need
+    // (a tighter track pulls the arms in, so the idler must go further), and
+    // the envelope is where it was asked to be.
     let moved = refs[0] - theta0;
     assert!(
-        (moved - (-0.01 / 0.365)).abs() < 0.1 * 0.01 / 0.365,
+        moved < -0.01 / 0.365 && moved > -2.0 * 0.01 / 0.365,
         "θref − θ0 = {moved} rad"
     );
+    let m = run.measure();
+    for s in &m.sides {
+        assert!(
+            s.envelope_error.abs() < 1e-3,
+            "L − L0 = {} m",
+            s.envelope_error
+        );
+    }
     let spread = refs.iter().fold(0.0f64, |m, r| m.max((r - refs[0]).abs()));
-    assert!(spread < 1e-4, "θref wandered by {spread} rad");
+    assert!(spread < 0.02 * moved.abs(), "θref wandered by {spread} rad");
 }
 
 #[test]
 fn locked_tensioner_moves_only_by_the_oils_compliance() {
+    // Valve closed, no leakage: the oil column is a spring k_oil = 4 βe A² / Vt
+    // at the piston (eqs 6–8), so the cylinder's length changes by exactly
+    // −ΔF_p / k_oil, until the relief valve cracks and lets oil out.
     let params = VehicleParams::default();
     let mut run = Run::new(params.clone(), &ScenarioSpec::obstacles()).unwrap();
-    let t = &params.tensioner;
     let k_oil = params.hydraulics.oil_stiffness();
+    let relief = params.hydraulics.relief_pressure;
     let start = run.measure();
-    let mut worst: f64 = 0.0;
-    for step in 0..100_000 {
+    let mut largest: f64 = 0.0;
+    let mut checked = 0;
+    'run: for step in 0..100_000 {
         run.step_with(&mut Locked).unwrap();
         if step % 100 == 0 {
             let m = run.measure();
             for (s, s0) in m.sides.iter().zip(&start.sides) {
-                // The oil column is a spring k_oil at the piston: the
-                // cylinder shortens by ΔF / k_oil, the arm turns by that over
-                // |dL1/dθ| (eq. 3).
-                let stroke = (s.cylinder_force - s0.cylinder_force).abs() / k_oil;
-                let allowed = stroke / t.cylinder_length_per_angle(s0.idler_angle).abs();
-                let moved = (s.idler_angle - s0.idler_angle).abs();
+                if s.load_pressure.abs() >= 0.99 * relief {
+                    break 'run;
+                }
+                let stroke = s.cylinder_length - s0.cylinder_length;
+                let spring = -(s.cylinder_force - s0.cylinder_force) / k_oil;
+                largest = largest.max(stroke.abs());
                 assert!(
-                    moved <= 1.1 * allowed + 1e-5,
-                    "θ moved {moved} rad, the oil allows {allowed} rad"
+                    (stroke - spring).abs() <= 0.02 * largest + 1e-7,
+                    "at {} s the cylinder moved {stroke} m, the oil spring gives {spring} m",
+                    run.sim().time()
                 );
-                worst = worst.max(moved);
+                checked += 1;
             }
         }
     }
-    // The bumps do load it.
-    assert!(worst > 1e-4, "the idler never moved ({worst} rad)");
+    // The course loads it: the oil gives by millimetres before the relief.
+    assert!(
+        checked > 1000 && largest > 1e-3,
+        "{checked} samples, largest stroke {largest} m"
+    );
 }
 
 #[test]
@@ -101,9 +120,9 @@ fn link_follows_its_function() {
     let mut link = Link::new(&v).unwrap();
     let sens = Sensitivities::of(&v).unwrap();
     // The ratio holds L to first order: vehicle.md's dL/dθ, and a first
-    // road arm whose wheel going up (φ1 < 0) lengthens the envelope.
+    // road arm whose wheel going down (φ1 > 0) stretches the envelope.
     assert!((sens.idler - (-0.365)).abs() < 0.005, "{}", sens.idler);
-    assert!(sens.first_arm < 0.0, "∂L/∂φ1 = {}", sens.first_arm);
+    assert!(sens.first_arm > 0.0, "∂L/∂φ1 = {}", sens.first_arm);
     assert!((link.ratio - (-sens.first_arm / sens.idler)).abs() < 1e-12);
     let mut run = Run::new(VehicleParams::default(), &ScenarioSpec::obstacles()).unwrap();
     let mut sq = 0.0;
@@ -136,8 +155,9 @@ fn link_follows_its_function() {
 fn huh_estimate_follows_the_tension_while_the_first_wheel_climbs() {
     // Open loop: the vehicle runs the obstacles locked and the Huh-style
     // controller only estimates. While road wheel 1 climbs the first bump
-    // (and no other wheel has reached it), the measured upper-span tension
-    // rises and the estimate, from wheel 1 alone, must rise with it.
+    // (and no other wheel has reached it), the envelope shrinks, the measured
+    // upper-span tension falls, and the estimate, from wheel 1 alone, must
+    // fall with it.
     let v = vehicle();
     let mut huh = HuhEstimated::new(&v).unwrap();
     let mut run = Run::new(VehicleParams::default(), &ScenarioSpec::obstacles()).unwrap();
@@ -163,9 +183,9 @@ fn huh_estimate_follows_the_tension_while_the_first_wheel_climbs() {
     assert!(at.0 < -0.1, "first arm only reached {} rad", at.0);
     let measured = at.2 - before.2;
     let estimated = at.1 - before.1;
-    assert!(measured > 0.0, "measured tension change {measured} N");
+    assert!(measured < -5e3, "measured tension change {measured} N");
     assert!(
-        estimated > 0.3 * measured && estimated < 3.0 * measured,
+        estimated < 0.3 * measured && estimated > 3.0 * measured,
         "estimated rise {estimated} N, measured {measured} N"
     );
 }

@@ -97,12 +97,19 @@ impl FromStr for ControllerKind {
     }
 }
 
-/// A scenario of the harness: `obstacles` (the paper's course at 30 km/h)
-/// or `dNN`, 200 m of ISO 8608 class D at NN km/h (the paper's random road).
+/// A scenario of the harness: `obstacles` (the paper's course at 30 km/h),
+/// `dNN`, 200 m of ISO 8608 class D at NN km/h (the paper's random road),
+/// `flat` (flat road at 20 km/h) or `parked` (flat road at 0.1 km/h), both as
+/// long as the obstacle runs: where a controller that excites the vehicle
+/// by itself shows it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum ScenarioKind {
     /// The obstacle course.
     Obstacles,
+    /// Flat road at 20 km/h.
+    Flat,
+    /// Flat road at 0.1 km/h: standing, to the tensioner.
+    Parked,
     /// Class D at this speed (km/h).
     ClassD(f64),
 }
@@ -112,6 +119,8 @@ impl ScenarioKind {
     pub fn name(self) -> String {
         match self {
             ScenarioKind::Obstacles => "obstacles".into(),
+            ScenarioKind::Flat => "flat".into(),
+            ScenarioKind::Parked => "parked".into(),
             ScenarioKind::ClassD(v) => format!("d{v}"),
         }
     }
@@ -122,6 +131,14 @@ impl ScenarioKind {
         match self {
             ScenarioKind::Obstacles => ScenarioSpec::Obstacles {
                 speed_kmh: 30.0,
+                duration,
+            },
+            ScenarioKind::Flat => ScenarioSpec::Flat {
+                speed_kmh: 20.0,
+                duration,
+            },
+            ScenarioKind::Parked => ScenarioSpec::Flat {
+                speed_kmh: 0.1,
                 duration,
             },
             ScenarioKind::ClassD(speed) => ScenarioSpec::Iso8608 {
@@ -330,7 +347,7 @@ pub fn run_job_with(
     let vehicle = Arc::new(Vehicle::new(params).map_err(|e| fail(e.to_string()))?);
     let scenario = spec.build().map_err(|e| fail(e.to_string()))?;
     let window_x = match job.scenario {
-        ScenarioKind::Obstacles => f64::NEG_INFINITY,
+        ScenarioKind::Obstacles | ScenarioKind::Flat | ScenarioKind::Parked => f64::NEG_INFINITY,
         ScenarioKind::ClassD(_) => scenario.end_x - settings.length,
     };
     let mut run = Run::start(vehicle, scenario).map_err(|e| fail(e.to_string()))?;

@@ -22,7 +22,7 @@ pub struct Args {
         value_delimiter = ','
     )]
     controllers: Vec<String>,
-    /// Scenarios, comma-separated: obstacles, dNN (class D, 200 m, at NN km/h).
+    /// Scenarios, comma-separated: obstacles, flat (20 km/h), parked (0.1 km/h), dNN (class D, 200 m, at NN km/h).
     #[arg(
         long,
         default_value = "obstacles,d10,d20,d30,d40",
@@ -39,7 +39,7 @@ pub struct Args {
     /// Rough-section length of the class-D roads (m).
     #[arg(long, default_value_t = 200.0)]
     length: f64,
-    /// Length of the obstacle runs (s).
+    /// Length of the obstacle, flat and parked runs (s).
     #[arg(long, default_value_t = 10.0)]
     duration: f64,
     /// Skip the robustness runs (envelope PID on the obstacles with Kq +50 %,

@@ -97,7 +97,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     });
     let text = format!(
-        "# {command}\n# J = sum over the obstacles and class D at 20 km/h of RMS|L - L0| / 1 mm + RMS(spool) / spool_max; 1000 per failed run.\n{}",
+        "# {command}\n# J = sum over the obstacles, class D at 20 km/h and flat at 0.1 km/h (parked) of RMS|L - L0| / 1 mm + RMS(spool) / spool_max; 1000 per failed run.\n{}",
         toml::to_string(&record)?
     );
     std::fs::write(&args.out, &text)
