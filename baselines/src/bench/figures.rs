@@ -1,5 +1,6 @@
 //! The harness's figures, in the spirit of the paper's: from the series of
-//! the first seed of each run.
+//! the first seed of each run. Labels are ASCII ("theta", "L - L0"): the
+//! charts' bitmap font covers Latin-1 only.
 
 use std::path::{Path, PathBuf};
 
@@ -95,7 +96,7 @@ pub fn write_all(dir: &Path, results: &[JobResult]) -> anyhow::Result<Vec<PathBu
     }
 
     // Fig. 10: the envelope PID on the obstacles with changed hydraulics.
-    let robustness: Vec<&JobResult> = results
+    let mut robustness: Vec<&JobResult> = results
         .iter()
         .filter(|r| {
             r.job.controller == ControllerKind::EnvelopePid
@@ -103,6 +104,8 @@ pub fn write_all(dir: &Path, results: &[JobResult]) -> anyhow::Result<Vec<PathBu
                 && r.series.is_some()
         })
         .collect();
+    // The nominal run last, so that it is drawn on top.
+    robustness.sort_by_key(|r| r.job.variant == Variant::Nominal);
     if robustness.iter().any(|r| r.job.variant != Variant::Nominal) {
         let label = |r: &JobResult| match r.job.variant {
             Variant::Nominal => "nominal".to_string(),
