@@ -13,7 +13,7 @@ from conftest import run
 from test_sim_cli import assert_clean_failure
 
 SIDES = ("left", "right")
-SPANS = ("sprocket", "roller1", "roller2", "roller3", "idler")
+SPANS = ("sprocket_roller1", "roller1_roller2", "roller2_roller3", "roller3_roller4", "roller4_idler")
 PER_SIDE = (
     ["L_err_rms_m", "L_err_max_m", "L_err_p95_m", "chain_length_std_m", "wheel_off_time_s", "tooth_disengagements", "derailed", "spool_rms_m"]
     + [f"span_tension_{stat}_N_{span}" for span in SPANS for stat in ("peak", "mean", "std")]
@@ -49,7 +49,7 @@ def test_a_short_bench_writes_every_metric_and_figure(sim: Path, tmp_path: Path)
     for mean in means:
         members = [r for r in runs if r["controller"] == mean["controller"] and r["scenario"] == mean["scenario"]]
         assert int(float(mean["seeds"])) == len(members)
-        for key in ("L_err_rms_m_left", "span_tension_peak_N_idler_right", "vertical_accel_rms_m_s2"):
+        for key in ("L_err_rms_m_left", "span_tension_peak_N_roller4_idler_right", "vertical_accel_rms_m_s2"):
             expected = sum(float(m[key]) for m in members) / len(members)
             assert math.isclose(float(mean[key]), expected, rel_tol=1e-9), key
     # Metrics are physical: an RMS is no larger than the max, the p95 lies
@@ -58,7 +58,7 @@ def test_a_short_bench_writes_every_metric_and_figure(sim: Path, tmp_path: Path)
         for side in SIDES:
             rms, p95, peak = (float(r[f"L_err_{k}_m_{side}"]) for k in ("rms", "p95", "max"))
             assert 0 <= rms <= peak and p95 <= peak
-            assert 5e3 < float(r[f"span_tension_mean_N_roller2_{side}"]) < 1e5
+            assert 5e3 < float(r[f"span_tension_mean_N_roller2_roller3_{side}"]) < 1e5
     # The obstacle course is the same for every seed.
     obstacle_runs = [r for r in runs if r["scenario"] == "obstacles" and r["controller"] == "locked"]
     assert obstacle_runs[0]["L_err_rms_m_left"] == obstacle_runs[1]["L_err_rms_m_left"]

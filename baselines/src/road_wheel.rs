@@ -109,7 +109,7 @@ impl TensionerController for Link {
 ///   / shoes, the chain's stiffness per metre of loop length;
 /// - control: a PI on T̂ − T_set moves the idler reference,
 ///   θ* = θ0 + Kp (T̂ − T_set) + Ki ∫ (T̂ − T_set) dt, and the idler servo
-///   tracks it. Kp = 1 / (k_loop |∂L/∂θ|) undoes half of an estimated
+///   tracks it. Kp = −1 / (k_loop ∂L/∂θ) undoes half of an estimated
 ///   error at once; the integral takes out the rest in `integral_time`.
 ///
 /// What it cannot see: the other five wheels, and any tension that the
@@ -157,7 +157,10 @@ impl HuhEstimated {
 
 impl TensionerController for HuhEstimated {
     fn valves(&mut self, context: &ControlContext<'_>) -> [Valve; 2] {
-        let kp = 1.0 / (self.loop_stiffness * self.sens.idler.abs());
+        // ∂L/∂θ < 0 here, so Kp > 0: a high estimate turns the arm to a
+        // larger θ, which shortens the envelope. Signed, so that another
+        // geometry stays negative feedback.
+        let kp = -1.0 / (self.loop_stiffness * self.sens.idler);
         let alpha = self.step / (self.filter + self.step);
         SIDES.map(|side| {
             let s = side as usize;

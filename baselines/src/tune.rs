@@ -4,7 +4,7 @@
 //! Objective, to minimise (documented in the README):
 //!
 //! J = Σ_scenarios [ RMS|L − L0| / 1 mm + w_u RMS(spool) / spool_max ]
-//!     + 1000 per run that derails or becomes non-finite,
+//!     where a run that derails or becomes non-finite counts 1000 instead,
 //!
 //! with the RMS over both sides and the run's metrics window, on the
 //! obstacle course, a class-D road at 20 km/h, and flat road at 0.1 km/h,

@@ -57,6 +57,8 @@ pub enum BatchError {
         "env {0}'s episode is over and autoreset is disabled: reset it (with a mask) before stepping"
     )]
     NeedsReset(usize),
+    #[error("env {0} was never reset: reset the batch before stepping")]
+    NotReset(usize),
     #[error("env {index}: {source}")]
     Env { index: usize, source: EnvError },
 }
@@ -88,17 +90,17 @@ pub struct Buffers {
     pub final_mask: Vec<u8>,
 }
 
-/// One env with its scalar outputs.
+/// One env with its scalar outputs. Whether the next step resets it is the
+/// env's own `done()`, so restoring an env's snapshot keeps it right.
 struct Slot {
     env: Env,
-    /// `next_step`: the episode ended, so the next step resets.
-    pending_reset: bool,
     /// The options of the env's last reset, used again by autoresets.
     options: ResetOptions,
     reward: f64,
     terminated: bool,
     truncated: bool,
-    finished: bool,
+    /// `same_step`: the final buffers hold this step's last observation.
+    final_valid: bool,
 }
 
 /// N envs of one config.
@@ -154,12 +156,11 @@ impl Batch {
             .into_iter()
             .map(|env| Slot {
                 env,
-                pending_reset: false,
                 options: ResetOptions::default(),
                 reward: 0.0,
                 terminated: false,
                 truncated: false,
-                finished: false,
+                final_valid: false,
             })
             .collect();
         let n = num_envs;
@@ -219,7 +220,8 @@ impl Batch {
 
     /// Resets the envs where `mask` is true (all if `None`); env i is seeded
     /// with seed + i when a seed is given. Writes their observations and
-    /// infos; rewards and flags of reset envs read 0. Autoresets reuse each
+    /// infos; rewards, flags and the final mask of reset envs read 0 (those
+    /// of the others keep their last step's values). Autoresets reuse each
     /// env's last `options` (with no seed: the env's RNG goes on). On an
     /// error the other envs are reset all the same; the error names the
     /// first env that failed.
@@ -230,13 +232,13 @@ impl Batch {
         mask: Option<&[bool]>,
     ) -> Result<(), BatchError> {
         let n = self.slots.len();
-        if let Some(mask) = mask
-            && mask.len() != n
-        {
-            return Err(BatchError::MaskLength {
-                got: mask.len(),
-                expected: n,
-            });
+        if let Some(mask) = mask {
+            if mask.len() != n {
+                return Err(BatchError::MaskLength {
+                    got: mask.len(),
+                    expected: n,
+                });
+            }
         }
         let len = self.observation_len;
         let b = &mut self.buffers;
@@ -254,12 +256,11 @@ impl Batch {
                         .reset_into(env_seed, options, obs)
                         .map_err(|source| BatchError::Env { index, source })?;
                     step_info.write(info);
-                    slot.pending_reset = false;
                     slot.options = options.clone();
                     slot.reward = 0.0;
                     slot.terminated = false;
                     slot.truncated = false;
-                    slot.finished = false;
+                    slot.final_valid = false;
                     Ok(())
                 })
                 .collect()
@@ -288,10 +289,13 @@ impl Batch {
                 value: actions[i],
             });
         }
-        if self.autoreset == AutoresetMode::Disabled
-            && let Some(i) = self.slots.iter().position(|s| s.env.done())
-        {
-            return Err(BatchError::NeedsReset(i));
+        if let Some(i) = self.slots.iter().position(|s| !s.env.started()) {
+            return Err(BatchError::NotReset(i));
+        }
+        if self.autoreset == AutoresetMode::Disabled {
+            if let Some(i) = self.slots.iter().position(|s| s.env.done()) {
+                return Err(BatchError::NeedsReset(i));
+            }
         }
         let len = self.observation_len;
         let mode = self.autoreset;
@@ -324,11 +328,14 @@ impl Batch {
             b.rewards[i] = s.reward;
             b.terminated[i] = u8::from(s.terminated);
             b.truncated[i] = u8::from(s.truncated);
-            b.final_mask[i] = u8::from(s.finished);
+            b.final_mask[i] = u8::from(s.final_valid);
         }
     }
 }
 
+/// Steps one env. An env whose episode is over is reset instead (the
+/// `next_step` reset, or a retry of a `same_step` reset that failed);
+/// `disabled` batches never get here with one.
 fn step_slot(
     slot: &mut Slot,
     mode: AutoresetMode,
@@ -338,29 +345,22 @@ fn step_slot(
     final_obs: &mut [f32],
     final_info: &mut [f64],
 ) -> Result<(), EnvError> {
-    slot.finished = false;
-    if slot.pending_reset {
+    slot.final_valid = false;
+    if slot.env.done() {
+        (slot.reward, slot.terminated, slot.truncated) = (0.0, false, false);
         let reset_info = slot.env.reset_into(None, &slot.options, obs)?;
         reset_info.write(info);
-        slot.pending_reset = false;
-        (slot.reward, slot.terminated, slot.truncated) = (0.0, false, false);
         return Ok(());
     }
     let t = slot.env.step_into(action, obs)?;
     t.info.write(info);
     (slot.reward, slot.terminated, slot.truncated) = (t.reward, t.terminated, t.truncated);
-    if t.terminated || t.truncated {
-        match mode {
-            AutoresetMode::NextStep => slot.pending_reset = true,
-            AutoresetMode::SameStep => {
-                final_obs.copy_from_slice(obs);
-                final_info.copy_from_slice(info);
-                slot.finished = true;
-                let reset_info: StepInfo = slot.env.reset_into(None, &slot.options, obs)?;
-                reset_info.write(info);
-            }
-            AutoresetMode::Disabled => {}
-        }
+    if (t.terminated || t.truncated) && mode == AutoresetMode::SameStep {
+        final_obs.copy_from_slice(obs);
+        final_info.copy_from_slice(info);
+        slot.final_valid = true;
+        let reset_info: StepInfo = slot.env.reset_into(None, &slot.options, obs)?;
+        reset_info.write(info);
     }
     Ok(())
 }

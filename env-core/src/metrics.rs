@@ -1,7 +1,7 @@
 //! Per-episode metrics of a tensioner: what the baselines harness reports
-//! for every controller and what the env returns at an episode's end, from
-//! the same code, so that a Python policy and a Rust controller are measured
-//! identically.
+//! for every controller. They live in env-core so that the env can return
+//! the same metrics at an episode's end (issue 8) and a Python policy and a
+//! Rust controller are measured by the same code.
 //!
 //! Samples are measurements taken at a fixed interval (the env's control
 //! period, or 0.01 s in the harness). Keys say what they are and their unit;
@@ -47,9 +47,13 @@ impl Moments {
 /// Running sums of one side.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 struct SideSums {
-    /// |L − L0| of every sample (m): kept whole for the percentile.
+    /// |L − L0| of every measurable sample (m): kept whole for the
+    /// percentile.
     envelope_errors: Vec<f64>,
+    /// Samples whose envelope could not be measured (NaN).
+    envelope_unmeasured: u64,
     envelope_squares: f64,
+    /// Highest tension of each span (N); −∞ before the first sample.
     tension_peak: [f64; UPPER_SPANS],
     tension: [Moments; UPPER_SPANS],
     chain: Moments,
@@ -74,24 +78,28 @@ pub struct EpisodeMetrics {
 impl EpisodeMetrics {
     /// Metrics of samples taken every `interval` seconds.
     pub fn new(interval: f64) -> Self {
-        Self {
+        let mut metrics = Self {
             interval,
             ..Self::default()
+        };
+        for side in &mut metrics.sides {
+            side.tension_peak = [f64::NEG_INFINITY; UPPER_SPANS];
         }
+        metrics
     }
 
     /// Adds one sample.
     pub fn record(&mut self, m: &Measurements) {
         self.samples += 1;
         for (sums, s) in self.sides.iter_mut().zip(&m.sides) {
-            // An unmeasurable envelope counts as a large error, not as none.
-            let e = if s.envelope_error.is_nan() {
-                f64::INFINITY
+            // An unmeasurable envelope is counted apart, not averaged in.
+            if s.envelope_error.is_nan() {
+                sums.envelope_unmeasured += 1;
             } else {
-                s.envelope_error.abs()
-            };
-            sums.envelope_errors.push(e);
-            sums.envelope_squares += e * e;
+                let e = s.envelope_error.abs();
+                sums.envelope_errors.push(e);
+                sums.envelope_squares += e * e;
+            }
             for (k, &t) in s.span_tensions.iter().enumerate() {
                 if t.is_finite() {
                     sums.tension_peak[k] = sums.tension_peak[k].max(t);
@@ -136,13 +144,17 @@ impl EpisodeMetrics {
             };
             out.push((
                 format!("L_err_rms_m_{side}"),
-                mean(sums.envelope_squares, n).sqrt(),
+                mean(sums.envelope_squares, sorted.len() as f64).sqrt(),
             ));
             out.push((
                 format!("L_err_max_m_{side}"),
                 sorted.last().copied().unwrap_or(f64::NAN),
             ));
             out.push((format!("L_err_p95_m_{side}"), p95));
+            out.push((
+                format!("L_unmeasured_samples_{side}"),
+                sums.envelope_unmeasured as f64,
+            ));
             for (k, span) in SPAN_NAMES.iter().enumerate() {
                 let t = &sums.tension[k];
                 out.push((

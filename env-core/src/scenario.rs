@@ -39,6 +39,9 @@ impl SpeedSchedule {
     }
 }
 
+/// Fastest cruising speed a scenario accepts (km/h).
+pub const MAX_SPEED_KMH: f64 = 80.0;
+
 /// Acceleration of every schedule (m/s²), within what the engine gives this
 /// vehicle at 30 km/h (735 kW / 33.8 t / 8.3 m/s ≈ 2.6 m/s²).
 pub const ACCELERATION: f64 = 2.5;
@@ -124,11 +127,13 @@ impl ScenarioSpec {
     pub fn build(&self) -> Result<Scenario, ParamError> {
         let speed = |kmh: f64| -> Result<SpeedSchedule, ParamError> {
             error::positive("scenario.speed_kmh", kmh)?;
-            if kmh > 80.0 {
+            if kmh > MAX_SPEED_KMH {
                 return Err(error::out_of_range(
                     "scenario.speed_kmh",
                     kmh,
-                    "above 80 km/h, beyond what this vehicle's model is meant for",
+                    format!(
+                        "above {MAX_SPEED_KMH} km/h, beyond what this vehicle's model is meant for"
+                    ),
                 ));
             }
             Ok(SpeedSchedule {

@@ -182,6 +182,22 @@ fn results_do_not_depend_on_the_thread_count() {
 }
 
 #[test]
+fn a_restored_env_resets_or_continues_as_its_snapshot_says() {
+    let mut b = batch(three_steps(), 1, 1, AutoresetMode::NextStep);
+    assert_eq!(b.step(&[0.0; 2]), Err(BatchError::NotReset(0)));
+    b.reset(Some(4), &ResetOptions::default(), None).unwrap();
+    b.step(&[0.1; 2]).unwrap();
+    let mid = b.env(0).unwrap().snapshot().unwrap();
+    b.step(&[0.1; 2]).unwrap();
+    b.step(&[0.1; 2]).unwrap();
+    assert_eq!(row(&b).3, 1, "truncated: the next step would reset");
+    // Restored to step 1, the env continues its episode instead.
+    b.env_mut(0).unwrap().restore(&mid).unwrap();
+    b.step(&[0.1; 2]).unwrap();
+    assert_eq!(row(&b), (2, false, 0, 0, 0));
+}
+
+#[test]
 fn bad_input_is_refused_before_anything_steps() {
     let mut b = batch(three_steps(), 2, 1, AutoresetMode::NextStep);
     b.reset(Some(1), &ResetOptions::default(), None).unwrap();

@@ -336,7 +336,10 @@ fn info_schema_and_reset_options() {
     let columns = info_columns();
     let at = |name: &str| row[columns.iter().position(|(n, _)| n == name).unwrap()];
     assert_eq!(at("envelope_error_left"), info.envelope_error[0]);
-    assert_eq!(at("span_tension_right_idler"), info.span_tensions[1][4]);
+    assert_eq!(
+        at("span_tension_right_roller4_idler"),
+        info.span_tensions[1][4]
+    );
     assert_eq!(at("x"), info.x);
 }
 

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use crate::plot::{Chart, Histogram, LineChart, Series as Line, write_png};
 
 use super::{ControllerKind, JobResult, ScenarioKind, Series, Variant};
-use crate::envelope_pid::REFERENCE_PERIOD;
+use env_core::env::observation::SPAN_NAMES;
 
 const WIDTH: u32 = 1400;
 const PANEL_HEIGHT: u32 = 420;
@@ -60,7 +60,7 @@ pub fn write_all(dir: &Path, results: &[JobResult]) -> anyhow::Result<Vec<PathBu
             .map(|k| {
                 chart(
                     format!(
-                        "Envelope PID, obstacles, {}: idler angle theta and theta_ref (updated every {REFERENCE_PERIOD} s)",
+                        "Envelope PID, obstacles, {}: idler angle theta and theta_ref (solved at each sample)",
                         sides[k]
                     ),
                     "angle (deg)",
@@ -148,11 +148,10 @@ pub fn write_all(dir: &Path, results: &[JobResult]) -> anyhow::Result<Vec<PathBu
     }
 
     // Fig. 13: the five upper-span tensions, one panel per controller.
-    let names = ["sprocket", "roller 1", "roller 2", "roller 3", "idler"];
     let charts: Vec<Chart> = obstacles
         .iter()
         .map(|(r, s)| {
-            let lines = names
+            let lines = SPAN_NAMES
                 .iter()
                 .enumerate()
                 .map(|(k, n)| line(*n, &s.time, &s.span_tensions[0][k], 1e-3))

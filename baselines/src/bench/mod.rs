@@ -156,10 +156,15 @@ impl FromStr for ScenarioKind {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
         let bad = || {
-            format!("unknown scenario `{s}`: use obstacles or dNN (class D at NN km/h, e.g. d20)")
+            format!(
+                "unknown scenario `{s}`: use obstacles, flat, parked or dNN (class D at NN km/h, e.g. d20)"
+            )
         };
-        if s == "obstacles" {
-            return Ok(ScenarioKind::Obstacles);
+        match s {
+            "obstacles" => return Ok(ScenarioKind::Obstacles),
+            "flat" => return Ok(ScenarioKind::Flat),
+            "parked" => return Ok(ScenarioKind::Parked),
+            _ => {}
         }
         let speed: f64 = s
             .strip_prefix('d')
@@ -352,8 +357,8 @@ pub fn run_job_with(
     };
     let mut run = Run::start(vehicle, scenario).map_err(|e| fail(e.to_string()))?;
     let h = settings.params.integration.step;
-    let per_sample = (SAMPLE / h).round() as u64;
-    let mut metrics = EpisodeMetrics::new(SAMPLE);
+    let per_sample = (SAMPLE / h).round().max(1.0) as u64;
+    let mut metrics = EpisodeMetrics::new(per_sample as f64 * h);
     let mut series = job.keep_series.then(Series::default);
     let mut non_finite = None;
     let mut steps = 0u64;

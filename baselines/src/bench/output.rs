@@ -153,13 +153,14 @@ fn max_of(row: &Row, prefix: &str) -> f64 {
         .fold(f64::NAN, f64::max)
 }
 
-/// The headline table over the aggregates: per controller and scenario,
-/// the RMS and max |L − L0| (worse side, mm), the peak upper-span tension
-/// (kN), the time with a road wheel off the track (s), tooth
-/// disengagements, derailments, and the RMS vertical acceleration (m/s²).
+/// The headline table over the aggregates, each a mean over seeds of the
+/// per-run metric, worse side: RMS and max |L − L0| (mm), the peak
+/// upper-span tension over the five spans (kN), the time with a road wheel
+/// off the track (s), tooth disengagements, the fraction of seeds that
+/// derailed, and the RMS vertical acceleration (m/s²).
 pub fn headline(aggregates: &[Row]) -> String {
     let mut out = format!(
-        "{:<20} {:<20} {:>10} {:>10} {:>10} {:>9} {:>7} {:>8} {:>9}\n",
+        "{:<20} {:<20} {:>10} {:>10} {:>10} {:>9} {:>7} {:>11} {:>9}\n",
         "controller",
         "scenario",
         "L_rms_mm",
@@ -167,13 +168,13 @@ pub fn headline(aggregates: &[Row]) -> String {
         "T_peak_kN",
         "off_s",
         "teeth",
-        "derail",
+        "derail_frac",
         "acc_rms"
     );
     for row in aggregates {
         let _ = writeln!(
             out,
-            "{:<20} {:<20} {:>10.2} {:>10.2} {:>10.1} {:>9.2} {:>7.1} {:>8.2} {:>9.3}",
+            "{:<20} {:<20} {:>10.2} {:>10.2} {:>10.1} {:>9.2} {:>7.1} {:>11.2} {:>9.3}",
             row.controller,
             row.scenario,
             1e3 * max_of(row, "L_err_rms_m_"),

@@ -52,7 +52,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             args.duration
         );
     }
-    std::fs::write(&args.out, "")
+    // Check the file can be written without wiping what is there (it may
+    // be the committed record) before a search of minutes.
+    std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&args.out)
         .with_context(|| format!("cannot write --out {}", args.out.display()))?;
     let settings = TuneSettings {
         population: args.population,

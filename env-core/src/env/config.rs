@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{self, ParamError};
 use crate::params::{LoadError, VehicleParams};
 use crate::road::RoadClass;
+use crate::scenario::MAX_SPEED_KMH;
 
 /// How the agent's action `[left, right]` ∈ [−1, 1]² drives the tensioners.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
@@ -76,7 +77,8 @@ impl Default for ScenarioConfig {
 /// The randomised training mix: an ISO 8608 road of a class drawn from
 /// `classes`, at a speed drawn uniformly from `speed_kmh`, with 0 …
 /// `max_bumps` triangular bumps (height and base uniform in their ranges)
-/// at uniform positions on the rough section.
+/// at uniform positions on the rough section, each 5 m clear of its ends;
+/// bumps that overlap add up.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct TrainMix {
@@ -214,6 +216,9 @@ impl Default for Randomisation {
         }
     }
 }
+
+/// Longest bump of the training mix (m).
+pub const MAX_BUMP_BASE: f64 = 5.0;
 
 /// Most track-wear slack the randomisation may draw (m).
 pub const MAX_SLACK: f64 = 0.03;
@@ -390,6 +395,17 @@ impl EnvConfig {
     }
 
     fn validate_scenario(&self) -> Result<(), ParamError> {
+        let speed = |field: &str, kmh: f64| {
+            error::positive(field, kmh)?;
+            if kmh > MAX_SPEED_KMH {
+                return Err(error::out_of_range(
+                    field,
+                    kmh,
+                    format!("at most {MAX_SPEED_KMH} km/h"),
+                ));
+            }
+            Ok(())
+        };
         match &self.scenario {
             ScenarioConfig::Flat {
                 speed_kmh,
@@ -399,13 +415,13 @@ impl EnvConfig {
                 speed_kmh,
                 duration,
             } => {
-                error::positive("scenario.speed_kmh", *speed_kmh)?;
+                speed("scenario.speed_kmh", *speed_kmh)?;
                 error::positive("scenario.duration", *duration)
             }
             ScenarioConfig::Iso8608 {
                 speed_kmh, length, ..
             } => {
-                error::positive("scenario.speed_kmh", *speed_kmh)?;
+                speed("scenario.speed_kmh", *speed_kmh)?;
                 error::positive("scenario.length", *length)
             }
             ScenarioConfig::Train(mix) => {
@@ -417,16 +433,27 @@ impl EnvConfig {
                     ));
                 }
                 range("scenario.speed_kmh", mix.speed_kmh, f64::MIN_POSITIVE)?;
+                speed("scenario.speed_kmh[1]", mix.speed_kmh[1])?;
                 error::positive("scenario.length", mix.length)?;
                 if mix.length < 20.0 {
                     return Err(error::out_of_range(
                         "scenario.length",
                         mix.length,
-                        "at least 20 m, so bumps fit 5 m clear of the ends",
+                        format!(
+                            "at least 20 m, so bumps up to {MAX_BUMP_BASE} m long fit 5 m clear of the ends"
+                        ),
                     ));
                 }
                 range("scenario.bump_height", mix.bump_height, 0.0)?;
-                range("scenario.bump_base", mix.bump_base, f64::MIN_POSITIVE)
+                range("scenario.bump_base", mix.bump_base, f64::MIN_POSITIVE)?;
+                if mix.bump_base[1] > MAX_BUMP_BASE {
+                    return Err(error::out_of_range(
+                        "scenario.bump_base[1]",
+                        mix.bump_base[1],
+                        format!("at most {MAX_BUMP_BASE} m"),
+                    ));
+                }
+                Ok(())
             }
         }
     }

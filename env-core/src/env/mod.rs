@@ -122,6 +122,7 @@ struct Episode {
 #[derive(Serialize, Deserialize)]
 struct EnvState {
     rng: ChaCha8Rng,
+    noise_rng: ChaCha8Rng,
     episode: Option<EpisodeState>,
 }
 
@@ -194,7 +195,7 @@ impl TensionerController for Commanded<'_> {
 /// | `envelope_error` L − L0 | m | / 0.02 |
 /// | `arm_angle_1..6` from design | rad | / 0.5 |
 /// | `arm_rate_1..6` | rad/s | / 5 |
-/// | `span_tension_{sprocket,roller1,roller2,roller3,idler}` | N | / 30 000 |
+/// | `span_tension_{sprocket_roller1,…,roller4_idler}` | N | / 30 000 |
 /// | hull, 4: `speed` | m/s | / 10 |
 /// | `pitch`, `pitch_rate` | rad, rad/s | / 0.1, / 1 |
 /// | `vertical_acceleration` | m/s² | / 10 |
@@ -265,6 +266,9 @@ pub struct Env {
     factory: Arc<dyn ControllerFactory>,
     substeps: usize,
     rng: ChaCha8Rng,
+    /// Observation noise's own stream, seeded from `rng` at every reset, so
+    /// that switching noise on or off leaves every road and draw as it was.
+    noise_rng: ChaCha8Rng,
     episode: Option<Episode>,
     raw: Vec<f64>,
 }
@@ -305,6 +309,7 @@ impl Env {
             factory,
             substeps,
             rng: ChaCha8Rng::seed_from_u64(0),
+            noise_rng: ChaCha8Rng::seed_from_u64(0),
             episode: None,
             raw: Vec::new(),
             config,
@@ -347,6 +352,11 @@ impl Env {
         self.episode.as_ref().is_none_or(|e| e.done)
     }
 
+    /// Whether an episode was ever started.
+    pub fn started(&self) -> bool {
+        self.episode.is_some()
+    }
+
     /// Starts an episode; see "Starting State". `seed` reseeds the RNG.
     pub fn reset(
         &mut self,
@@ -372,6 +382,7 @@ impl Env {
             None => self.rng.clone(),
         };
         let (draw, heave_rate, pitch_rate) = self.draw(&mut rng, options)?;
+        let noise_rng = ChaCha8Rng::seed_from_u64(rng.random());
         let vehicle = if draw.params == self.config.vehicle {
             self.base.clone()
         } else {
@@ -393,6 +404,7 @@ impl Env {
             c.reset(&context(&run));
         }
         self.rng = rng;
+        self.noise_rng = noise_rng;
         let mut episode = Episode {
             draw,
             run,
@@ -435,10 +447,7 @@ impl Env {
         let mut uniform = |r: [f64; 2]| r[0] + (r[1] - r[0]) * rng.random::<f64>();
         let mut factors = d.factors().map(|(_, r)| uniform(r));
         let mut slack = uniform(d.slack);
-        // Box–Muller: two standard normals from two uniforms.
-        let (u1, u2) = (1.0 - rng.random::<f64>(), rng.random::<f64>());
-        let radius = (-2.0 * u1.ln()).sqrt();
-        let normals = [radius * (TAU * u2).cos(), radius * (TAU * u2).sin()];
+        let normals = normal_pair(rng);
         let scenario = match &options.scenario {
             Some(spec) => spec.clone(),
             None => self.draw_scenario(rng),
@@ -506,11 +515,16 @@ impl Env {
                 let count =
                     (uniform([0.0, mix.max_bumps as f64 + 1.0]) as usize).min(mix.max_bumps);
                 let bumps = (0..count)
-                    .map(|_| Bump {
+                    .map(|_| {
+                        let height = uniform(mix.bump_height);
+                        let base = uniform(mix.bump_base);
                         // 5 m clear of the rough section's ends.
-                        start: uniform([5.0, mix.length - 5.0]),
-                        height: uniform(mix.bump_height),
-                        base: uniform(mix.bump_base),
+                        let start = uniform([5.0, mix.length - 5.0 - base]);
+                        Bump {
+                            start,
+                            height,
+                            base,
+                        }
                     })
                     .collect();
                 ScenarioSpec::Iso8608 {
@@ -557,9 +571,7 @@ impl Env {
         let sigma = self.config.observation.noise_std;
         if sigma > 0.0 {
             for pair in obs.chunks_mut(2) {
-                let (u1, u2) = (1.0 - self.rng.random::<f64>(), self.rng.random::<f64>());
-                let radius = (-2.0 * u1.ln()).sqrt();
-                let noise = [radius * (TAU * u2).cos(), radius * (TAU * u2).sin()];
+                let noise = normal_pair(&mut self.noise_rng);
                 for (o, n) in pair.iter_mut().zip(noise) {
                     *o = (*o + (sigma * n) as f32).clamp(-OBS_BOUND, OBS_BOUND);
                 }
@@ -652,6 +664,7 @@ impl Env {
     pub fn snapshot(&self) -> Result<Vec<u8>, EnvError> {
         let state = EnvState {
             rng: self.rng.clone(),
+            noise_rng: self.noise_rng.clone(),
             episode: self.episode.as_ref().map(|e| EpisodeState {
                 draw: serde_json::to_string(&e.draw).unwrap_or_default(),
                 run: e.run.snapshot(),
@@ -666,6 +679,9 @@ impl Env {
 
     /// Restores bytes of [`Env::snapshot`] from an env with the same config;
     /// the env then continues bit-identically. On error nothing changes.
+    /// The config digest does not cover the controller factory: restoring
+    /// into an env whose factory builds controllers with other gains is
+    /// accepted and then runs with those gains.
     pub fn restore(&mut self, bytes: &[u8]) -> Result<(), EnvError> {
         let state: EnvState = snapshot::decode(self.digest, bytes)?;
         let resume = |e: String| EnvError::Snapshot(SnapshotError::Resume(e));
@@ -697,9 +713,17 @@ impl Env {
             }
         };
         self.rng = state.rng;
+        self.noise_rng = state.noise_rng;
         self.episode = episode;
         Ok(())
     }
+}
+
+/// Two independent standard normal draws (Box–Muller).
+fn normal_pair(rng: &mut ChaCha8Rng) -> [f64; 2] {
+    let (u1, u2) = (1.0 - rng.random::<f64>(), rng.random::<f64>());
+    let radius = (-2.0 * u1.ln()).sqrt();
+    [radius * (TAU * u2).cos(), radius * (TAU * u2).sin()]
 }
 
 fn context(run: &Run) -> ControlContext<'_> {

@@ -254,8 +254,15 @@ pub fn features(config: &EnvConfig) -> Vec<Feature> {
     out
 }
 
-/// Names of the upper spans, sprocket to idler.
-pub const SPAN_NAMES: [&str; UPPER_SPANS] = ["sprocket", "roller1", "roller2", "roller3", "idler"];
+/// Names of the upper spans, sprocket to idler, by their ends (roller 1 is
+/// the rearmost).
+pub const SPAN_NAMES: [&str; UPPER_SPANS] = [
+    "sprocket_roller1",
+    "roller1_roller2",
+    "roller2_roller3",
+    "roller3_roller4",
+    "roller4_idler",
+];
 
 /// What the privileged features need besides the measurements.
 #[derive(Debug, Clone, Copy)]

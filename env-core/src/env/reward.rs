@@ -61,8 +61,8 @@ impl RewardTerms {
         let mut tension = 0.0;
         let [lo, hi] = config.tension_band;
         for s in &m.sides {
+            // f64::min returns the cap for a NaN error too.
             let e = (s.envelope_error.abs() / config.envelope_scale).min(ENVELOPE_CAP);
-            let e = if e.is_nan() { ENVELOPE_CAP } else { e };
             envelope += e * e;
             // A span with no joint to measure (NaN) adds nothing.
             tension += s
