@@ -13,6 +13,7 @@ use thiserror::Error;
 
 use crate::control::ControllerFactory;
 use crate::env::{ACTION_LEN, Env, EnvConfig, EnvError, INFO_LEN, ResetOptions, StepInfo};
+use crate::metrics::metric_names;
 
 /// What happens when an env's episode ends (gymnasium's `AutoresetMode`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -88,6 +89,12 @@ pub struct Buffers {
     pub final_infos: Vec<f64>,
     /// 1 where an episode ended at this step and the final buffers hold it.
     pub final_mask: Vec<u8>,
+    /// Episode metrics, num_envs × [`crate::metrics::metric_names`] length,
+    /// where `metrics_mask` is 1 (stale elsewhere); every autoreset mode.
+    pub episode_metrics: Vec<f64>,
+    /// 1 where an episode ended at this step and `episode_metrics` holds its
+    /// metrics.
+    pub metrics_mask: Vec<u8>,
 }
 
 /// One env with its scalar outputs. Whether the next step resets it is the
@@ -101,6 +108,8 @@ struct Slot {
     truncated: bool,
     /// `same_step`: the final buffers hold this step's last observation.
     final_valid: bool,
+    /// An episode ended at this step; its metrics are in the buffer.
+    metrics_valid: bool,
 }
 
 /// N envs of one config.
@@ -145,6 +154,7 @@ impl Batch {
         let first = Env::new(config.clone(), factory.clone())
             .map_err(|source| BatchError::Env { index: 0, source })?;
         let observation_len = first.observation_len();
+        let metrics_len = metric_names().len();
         let mut slots = vec![first];
         for index in 1..num_envs {
             slots.push(
@@ -161,6 +171,7 @@ impl Batch {
                 terminated: false,
                 truncated: false,
                 final_valid: false,
+                metrics_valid: false,
             })
             .collect();
         let n = num_envs;
@@ -173,6 +184,8 @@ impl Batch {
             final_observations: vec![0.0; n * observation_len],
             final_infos: vec![0.0; n * INFO_LEN],
             final_mask: vec![0; n],
+            episode_metrics: vec![0.0; n * metrics_len],
+            metrics_mask: vec![0; n],
         };
         Ok(Self {
             slots,
@@ -261,6 +274,7 @@ impl Batch {
                     slot.terminated = false;
                     slot.truncated = false;
                     slot.final_valid = false;
+                    slot.metrics_valid = false;
                     Ok(())
                 })
                 .collect()
@@ -298,6 +312,7 @@ impl Batch {
             }
         }
         let len = self.observation_len;
+        let metrics_len = self.buffers.episode_metrics.len() / n;
         let mode = self.autoreset;
         let b = &mut self.buffers;
         let results: Vec<Result<(), BatchError>> = self.pool.install(|| {
@@ -307,11 +322,22 @@ impl Batch {
                 .zip(b.infos.par_chunks_mut(INFO_LEN))
                 .zip(b.final_observations.par_chunks_mut(len))
                 .zip(b.final_infos.par_chunks_mut(INFO_LEN))
+                .zip(b.episode_metrics.par_chunks_mut(metrics_len))
                 .zip(actions.par_chunks(ACTION_LEN))
                 .enumerate()
                 .map(
-                    |(index, (((((slot, obs), info), final_obs), final_info), action))| {
-                        step_slot(slot, mode, action, obs, info, final_obs, final_info)
+                    |(
+                        index,
+                        ((((((slot, obs), info), final_obs), final_info), metrics), action),
+                    )| {
+                        let out = Outputs {
+                            obs,
+                            info,
+                            final_obs,
+                            final_info,
+                            metrics,
+                        };
+                        step_slot(slot, mode, action, out)
                             .map_err(|source| BatchError::Env { index, source })
                     },
                 )
@@ -329,8 +355,18 @@ impl Batch {
             b.terminated[i] = u8::from(s.terminated);
             b.truncated[i] = u8::from(s.truncated);
             b.final_mask[i] = u8::from(s.final_valid);
+            b.metrics_mask[i] = u8::from(s.metrics_valid);
         }
     }
+}
+
+/// One env's rows of the step buffers.
+struct Outputs<'a> {
+    obs: &'a mut [f32],
+    info: &'a mut [f64],
+    final_obs: &'a mut [f32],
+    final_info: &'a mut [f64],
+    metrics: &'a mut [f64],
 }
 
 /// Steps one env. An env whose episode is over is reset instead (the
@@ -340,27 +376,29 @@ fn step_slot(
     slot: &mut Slot,
     mode: AutoresetMode,
     action: &[f32],
-    obs: &mut [f32],
-    info: &mut [f64],
-    final_obs: &mut [f32],
-    final_info: &mut [f64],
+    out: Outputs<'_>,
 ) -> Result<(), EnvError> {
     slot.final_valid = false;
+    slot.metrics_valid = false;
     if slot.env.done() {
         (slot.reward, slot.terminated, slot.truncated) = (0.0, false, false);
-        let reset_info = slot.env.reset_into(None, &slot.options, obs)?;
-        reset_info.write(info);
+        let reset_info = slot.env.reset_into(None, &slot.options, out.obs)?;
+        reset_info.write(out.info);
         return Ok(());
     }
-    let t = slot.env.step_into(action, obs)?;
-    t.info.write(info);
+    let t = slot.env.step_into(action, out.obs)?;
+    t.info.write(out.info);
     (slot.reward, slot.terminated, slot.truncated) = (t.reward, t.terminated, t.truncated);
+    if let Some(metrics) = &t.episode_metrics {
+        out.metrics.copy_from_slice(metrics);
+        slot.metrics_valid = true;
+    }
     if (t.terminated || t.truncated) && mode == AutoresetMode::SameStep {
-        final_obs.copy_from_slice(obs);
-        final_info.copy_from_slice(info);
+        out.final_obs.copy_from_slice(out.obs);
+        out.final_info.copy_from_slice(out.info);
         slot.final_valid = true;
-        let reset_info: StepInfo = slot.env.reset_into(None, &slot.options, obs)?;
-        reset_info.write(info);
+        let reset_info: StepInfo = slot.env.reset_into(None, &slot.options, out.obs)?;
+        reset_info.write(out.info);
     }
     Ok(())
 }

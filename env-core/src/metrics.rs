@@ -44,6 +44,15 @@ impl Moments {
     }
 }
 
+/// The metric keys, in [`EpisodeMetrics::values`] order.
+pub fn metric_names() -> Vec<String> {
+    EpisodeMetrics::new(1.0)
+        .values()
+        .into_iter()
+        .map(|(k, _)| k)
+        .collect()
+}
+
 /// Running sums of one side.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 struct SideSums {

@@ -61,6 +61,8 @@ fn next_step_resets_on_the_step_after_the_last() {
     for _ in 0..6 {
         b.step(&[0.1, 0.1]).unwrap();
         seen.push(row(&b));
+        // The episode's metrics come with its last step.
+        assert_eq!(b.buffers().metrics_mask[0], u8::from(seen.len() == 3));
         if seen.len() == 4 {
             // The reset step returns the next episode's first observation.
             assert_eq!(b.buffers().observations, nth_reset_obs(4, 1));
@@ -101,6 +103,7 @@ fn same_step_keeps_the_final_observation_and_info() {
             }
         }
     }
+    assert_eq!(b.buffers().metrics_mask, vec![0]);
     assert_eq!(
         seen,
         vec![

@@ -364,3 +364,38 @@ fn randomised_statics_settle_each_draw() {
     let (_, t) = env.step(&[0.0, 0.0]).unwrap();
     assert!(!t.terminated && t.info.heave.abs() < 0.05);
 }
+
+#[test]
+fn the_last_step_carries_the_episodes_metrics() {
+    let mut env = Env::valve_mode(flat(0.2)).unwrap();
+    env.reset(Some(2), &ResetOptions::default()).unwrap();
+    let names = env_core::metrics::metric_names();
+    let mut errors = [Vec::new(), Vec::new()];
+    let mut peak_idler_left = f64::NEG_INFINITY;
+    loop {
+        let (_, t) = env.step(&[0.4, 0.4]).unwrap();
+        for (e, side) in errors.iter_mut().zip(t.info.envelope_error) {
+            e.push(side);
+        }
+        peak_idler_left = peak_idler_left.max(t.info.span_tensions[0][4]);
+        if !(t.terminated || t.truncated) {
+            assert!(t.episode_metrics.is_none());
+            continue;
+        }
+        let metrics = t.episode_metrics.expect("metrics on the last step");
+        assert_eq!(metrics.len(), names.len());
+        let get = |key: &str| metrics[names.iter().position(|n| n == key).unwrap()];
+        // Recomputed from the step infos: one sample per agent step.
+        for (side, e) in ["left", "right"].iter().zip(&errors) {
+            let rms = (e.iter().map(|x| x * x).sum::<f64>() / e.len() as f64).sqrt();
+            let max = e.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            assert!((get(&format!("L_err_rms_m_{side}")) - rms).abs() <= 1e-15 + 1e-12 * rms);
+            assert_eq!(get(&format!("L_err_max_m_{side}")), max);
+        }
+        assert_eq!(
+            get("span_tension_peak_N_roller4_idler_left"),
+            peak_idler_left
+        );
+        break;
+    }
+}

@@ -29,6 +29,7 @@ use crate::control::{
     ActionController, ControlContext, ControllerFactory, NoControllers, TensionerController,
 };
 use crate::hydraulics::Valve;
+use crate::metrics::EpisodeMetrics;
 use crate::params::VehicleParams;
 use crate::road::Bump;
 use crate::scenario::ScenarioSpec;
@@ -94,6 +95,10 @@ pub struct Transition {
     pub truncated: bool,
     /// Measurements and reward terms.
     pub info: StepInfo,
+    /// On the episode's last step: its metrics ([`EpisodeMetrics::values`]
+    /// order, keys as [`crate::metrics::metric_names`]), sampled at the end
+    /// of every agent step, by the same code as the baselines harness.
+    pub episode_metrics: Option<Vec<f64>>,
 }
 
 /// What one episode was drawn to be: enough to rebuild its vehicle and road.
@@ -116,6 +121,7 @@ struct Episode {
     /// Spool acting at the end of the last agent step (m).
     spool: [f64; 2],
     done: bool,
+    metrics: EpisodeMetrics,
 }
 
 /// The serialised form of an env.
@@ -136,6 +142,7 @@ struct EpisodeState {
     steps: u64,
     spool: [f64; 2],
     done: bool,
+    metrics: EpisodeMetrics,
 }
 
 /// Holds the agent's command for an [`ActionController`] over a control
@@ -412,6 +419,7 @@ impl Env {
             steps: 0,
             spool: [0.0; 2],
             done: false,
+            metrics: EpisodeMetrics::new(self.config.control_period),
         };
         let m = episode.run.measure();
         episode.spool = [m.sides[0].spool, m.sides[1].spool];
@@ -639,6 +647,7 @@ impl Env {
         }
         episode.steps += 1;
         let m = episode.run.measure();
+        episode.metrics.record(&m);
         let spool = [m.sides[0].spool, m.sides[1].spool];
         let terms = RewardTerms::new(&config.reward, &m, spool, episode.spool, spool_max);
         episode.spool = spool;
@@ -650,12 +659,21 @@ impl Env {
         let terminated = info.derailed || non_finite;
         let truncated = !terminated && episode.run.finished();
         episode.done = terminated || truncated;
+        let episode_metrics = episode.done.then(|| {
+            episode
+                .metrics
+                .values()
+                .into_iter()
+                .map(|(_, v)| v)
+                .collect()
+        });
         info.invalid_features = self.observe(&m, obs);
         Ok(Transition {
             reward: terms.total(),
             terminated,
             truncated,
             info,
+            episode_metrics,
         })
     }
 
@@ -672,6 +690,7 @@ impl Env {
                 steps: e.steps,
                 spool: e.spool,
                 done: e.done,
+                metrics: e.metrics.clone(),
             }),
         };
         Ok(snapshot::encode(self.digest, &state)?)
@@ -709,6 +728,7 @@ impl Env {
                     steps: s.steps,
                     spool: s.spool,
                     done: s.done,
+                    metrics: s.metrics,
                 })
             }
         };
