@@ -3,7 +3,6 @@
 use std::path::PathBuf;
 
 use anyhow::{Context, bail};
-use env_core::render;
 use env_core::vehicle::run::Run;
 
 use super::scenario_args::ScenarioArgs;
@@ -45,13 +44,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     while run.sim().time() < args.time - 1e-9 {
         run.step().context("the simulation failed")?;
     }
-    let inputs = *run.inputs();
-    let sim = run.sim().clone();
-    let mut probe_sim = sim.clone();
-    let (_, probe) = probe_sim.probe(&inputs);
-    let title = format!("{} at t = {:.2} s", run.scenario().name, sim.time());
-    let scene = sim.vehicle().scene(sim.state(), sim.road(), &probe, title);
-    let image = render::render(&scene, args.width, args.height)?;
+    let image = run.render(args.width, args.height)?;
     let png = image.to_png()?;
     std::fs::write(&args.png, png)
         .with_context(|| format!("cannot write {}", args.png.display()))?;

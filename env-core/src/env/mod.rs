@@ -52,7 +52,7 @@ pub enum EnvError {
     ActionNotFinite { index: usize, value: f32 },
     #[error("observation buffer has {got} entries; the observation has {expected}")]
     Buffer { got: usize, expected: usize },
-    #[error("step before the first reset: call reset first")]
+    #[error("no episode yet: call reset first")]
     NotReset,
     #[error("the episode is over (terminated or truncated): call reset before stepping again")]
     EpisodeOver,
@@ -60,6 +60,8 @@ pub enum EnvError {
     Controller { mode: ActionMode, reason: String },
     #[error(transparent)]
     Snapshot(#[from] SnapshotError),
+    #[error("cannot render: {0}")]
+    Render(String),
 }
 
 /// Options of one reset.
@@ -675,6 +677,16 @@ impl Env {
             info,
             episode_metrics,
         })
+    }
+
+    /// A side view of both track systems now, `width` × `height` RGB pixels
+    /// (shoes coloured by tension). Rendering does not change the episode.
+    pub fn render(&mut self, width: u32, height: u32) -> Result<crate::render::RgbImage, EnvError> {
+        let episode = self.episode.as_mut().ok_or(EnvError::NotReset)?;
+        episode
+            .run
+            .render(width, height)
+            .map_err(|e| EnvError::Render(e.to_string()))
     }
 
     /// The env's whole state (the episode's physics, controller and

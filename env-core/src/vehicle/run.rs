@@ -15,6 +15,7 @@ use crate::ParamError;
 use crate::control::{ControlContext, TensionerController};
 use crate::hydraulics::Valve;
 use crate::params::VehicleParams;
+use crate::render::{self, RenderError, RgbImage};
 use crate::scenario::{Scenario, ScenarioSpec};
 
 /// Why a run could not start.
@@ -165,6 +166,20 @@ impl Run {
         };
         self.valve = controller.valves(&context);
         self.step()
+    }
+
+    /// Draws both track systems now (see [`crate::render`]), titled with
+    /// the scenario and time. Like [`Run::measure`], it leaves the
+    /// trajectory untouched.
+    pub fn render(&mut self, width: u32, height: u32) -> Result<RgbImage, RenderError> {
+        let inputs = self.inputs;
+        let (_, probe) = self.sim.probe(&inputs);
+        let title = format!("{} at t = {:.2} s", self.scenario.name, self.sim.time());
+        let scene = self
+            .sim
+            .vehicle()
+            .scene(self.sim.state(), self.sim.road(), &probe, title);
+        render::render(&scene, width, height)
     }
 
     /// Measures the current state.
