@@ -99,7 +99,7 @@ impl EnvelopePid {
     /// The spool commands for this step, with `offsets` added outside the
     /// loop (m).
     fn spools(&mut self, context: &ControlContext<'_>, offsets: [f64; 2]) -> [Valve; 2] {
-        if self.steps % self.every == 0 {
+        if self.steps.is_multiple_of(self.every) {
             for side in SIDES {
                 // Where no angle in the travel restores L0 (a wheel far out
                 // of place), the last reference is held.

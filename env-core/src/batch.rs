@@ -245,13 +245,13 @@ impl Batch {
         mask: Option<&[bool]>,
     ) -> Result<(), BatchError> {
         let n = self.slots.len();
-        if let Some(mask) = mask {
-            if mask.len() != n {
-                return Err(BatchError::MaskLength {
-                    got: mask.len(),
-                    expected: n,
-                });
-            }
+        if let Some(mask) = mask
+            && mask.len() != n
+        {
+            return Err(BatchError::MaskLength {
+                got: mask.len(),
+                expected: n,
+            });
         }
         let len = self.observation_len;
         let b = &mut self.buffers;
@@ -306,10 +306,10 @@ impl Batch {
         if let Some(i) = self.slots.iter().position(|s| !s.env.started()) {
             return Err(BatchError::NotReset(i));
         }
-        if self.autoreset == AutoresetMode::Disabled {
-            if let Some(i) = self.slots.iter().position(|s| s.env.done()) {
-                return Err(BatchError::NeedsReset(i));
-            }
+        if self.autoreset == AutoresetMode::Disabled
+            && let Some(i) = self.slots.iter().position(|s| s.env.done())
+        {
+            return Err(BatchError::NeedsReset(i));
         }
         let len = self.observation_len;
         let metrics_len = self.buffers.episode_metrics.len() / n;

@@ -1,8 +1,11 @@
-//! `tensiongym-server`: will host batches of tensiongym environments over
-//! iceoryx2 shared memory (issue 6). Until then it only reports that.
+//! `tensiongym-server`: hosts batches of tensiongym environments for local
+//! clients over iceoryx2 shared memory (see `protocol` for the services).
+
+use std::process::ExitCode;
 
 use clap::Parser;
-use std::process::ExitCode;
+
+use env_server::server;
 
 /// Hosts batches of tensiongym environments over shared memory.
 #[derive(Parser)]
@@ -11,15 +14,26 @@ struct Args {
     /// Service-name prefix, so several servers can run side by side.
     #[arg(long, default_value = "tensiongym")]
     name: String,
+    /// Most envs in one batch.
+    #[arg(long, default_value_t = 4096)]
+    max_envs: usize,
+    /// Clients each service admits.
+    #[arg(long, default_value_t = 16)]
+    max_clients: usize,
 }
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    eprintln!(
-        "tensiongym-server {}: the shared-memory service is not built yet (issue 6); \
-         nothing is served under {:?}",
-        env!("CARGO_PKG_VERSION"),
-        args.name
-    );
-    ExitCode::FAILURE
+    let settings = server::Settings {
+        name: args.name,
+        max_envs: args.max_envs,
+        max_clients: args.max_clients,
+    };
+    match server::run(settings) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("tensiongym-server: error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
 }

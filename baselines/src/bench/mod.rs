@@ -363,7 +363,7 @@ pub fn run_job_with(
     let mut non_finite = None;
     let mut steps = 0u64;
     loop {
-        if steps % per_sample == 0 {
+        if steps.is_multiple_of(per_sample) {
             let m = run.measure();
             if m.x >= window_x {
                 metrics.record(&m);

@@ -112,7 +112,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut samples = 0usize;
     let mut failure = None;
     loop {
-        if steps % per_sample == 0 {
+        if steps.is_multiple_of(per_sample) {
             let m = run.measure();
             samples += 1;
             peel_off_samples += usize::from(m.sides.iter().any(|s| s.peel_off));

@@ -74,7 +74,7 @@ impl Layout {
         let nq = self.nq();
         if i >= 2 * nq {
             let side = if (i - 2 * nq) < 2 { "left" } else { "right" };
-            let what = if (i - 2 * nq) % 2 == 0 {
+            let what = if (i - 2 * nq).is_multiple_of(2) {
                 "load pressure"
             } else {
                 "spool"

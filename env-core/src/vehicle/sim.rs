@@ -143,7 +143,10 @@ impl Sim {
     pub fn step(&mut self, inputs: &Inputs) -> Result<(), SimError> {
         let integration = &self.vehicle.params().integration;
         let h = integration.step;
-        if self.steps % integration.candidate_refresh as u64 == 0 {
+        if self
+            .steps
+            .is_multiple_of(integration.candidate_refresh as u64)
+        {
             self.candidates.refresh(&self.vehicle, &self.y, &self.road);
         }
         self.previous.copy_from_slice(&self.y);

@@ -33,7 +33,7 @@ pub fn drive(
     let mut out = Vec::new();
     let mut k = 0usize;
     loop {
-        if k % per == 0 {
+        if k.is_multiple_of(per) {
             out.push((run.sim().time(), run.measure()));
         }
         if run.finished() || run.sim().time() >= max_time - 1e-9 {

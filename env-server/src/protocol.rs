@@ -1,0 +1,190 @@
+//! The wire protocol: the `#[repr(C)]` headers of every service, their
+//! iceoryx2 type names, and the service names. Mirrored, field for field,
+//! by the Python client's protocol module (issue 7).
+//!
+//! Services under the server's `--name` prefix P:
+//! - `P/control`: request-response, `[u8]` JSON bodies both ways, with
+//!   [`ControlRequest`] / [`ControlResponse`] user headers;
+//! - `P/batch/<id>/step`: request-response, `[f32]` actions (num_envs × 2)
+//!   with a [`StepRequest`] header, answered by a `[u8]` body of flat
+//!   sections (see [`SECTION_LAYOUT`]) with a [`StepResponse`] header;
+//! - `P/request` and `P/response`: events. A client notifies `P/request`
+//!   after sending; the server notifies `P/response` after answering, so
+//!   neither side spins.
+
+use iceoryx2::prelude::ZeroCopySend;
+
+/// The protocol version, checked in every header.
+pub const PROTOCOL_VERSION: u32 = 1;
+
+/// Control commands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum Command {
+    /// Body `{}`; reply `{"protocol_version", "server_version"}`.
+    Handshake = 1,
+    /// Body `{"config": EnvConfig JSON, "num_envs", "threads", "autoreset"}`;
+    /// reply the batch's description (see [`Command::Describe`]).
+    Create = 2,
+    /// Body `{"seed"?, "options"?, "mask"?}`; reply `{}` (the observations
+    /// are read with the next step's layout, or by `describe`).
+    Reset = 3,
+    /// Body `{}`; frees the batch.
+    Close = 4,
+    /// Body `{}`; reply the observation/action specs, the info and metric
+    /// columns and the autoreset mode.
+    Describe = 5,
+}
+
+impl Command {
+    /// The command with this number.
+    pub fn from_u32(n: u32) -> Option<Self> {
+        Some(match n {
+            1 => Command::Handshake,
+            2 => Command::Create,
+            3 => Command::Reset,
+            4 => Command::Close,
+            5 => Command::Describe,
+            _ => return None,
+        })
+    }
+}
+
+/// Header of a control request.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("TensiongymControlRequest")]
+#[repr(C)]
+pub struct ControlRequest {
+    /// [`PROTOCOL_VERSION`].
+    pub version: u32,
+    /// A [`Command`].
+    pub command: u32,
+    /// The batch it acts on (0 for handshake and create).
+    pub batch: u64,
+}
+
+/// Header of a control response.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("TensiongymControlResponse")]
+#[repr(C)]
+pub struct ControlResponse {
+    /// [`PROTOCOL_VERSION`].
+    pub version: u32,
+    /// 0: done, the body is the reply; 1: refused, the body is
+    /// `{"error": message}`.
+    pub status: u32,
+    /// The batch (the new one, for create).
+    pub batch: u64,
+}
+
+/// Header of a step request; the payload is the actions, env-major.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("TensiongymStepRequest")]
+#[repr(C)]
+pub struct StepRequest {
+    /// [`PROTOCOL_VERSION`].
+    pub version: u32,
+    /// Reserved, 0.
+    pub reserved: u32,
+    /// The batch.
+    pub batch: u64,
+    /// The client's sequence number, echoed in the response.
+    pub seq: u64,
+}
+
+/// Number of sections of a step response body.
+pub const SECTIONS: usize = 10;
+
+/// The sections of a step response body, in order, with their element
+/// types and lengths (n = num_envs); each starts at an offset that is a
+/// multiple of 8 bytes, given in [`StepResponse::offsets`].
+pub const SECTION_LAYOUT: [(&str, &str, &str); SECTIONS] = [
+    ("observations", "float32", "n × observation_len"),
+    ("rewards", "float64", "n"),
+    ("terminated", "uint8", "n"),
+    ("truncated", "uint8", "n"),
+    ("infos", "float64", "n × info_len"),
+    (
+        "final_observations",
+        "float32",
+        "n × observation_len (same_step)",
+    ),
+    ("final_infos", "float64", "n × info_len (same_step)"),
+    ("final_mask", "uint8", "n"),
+    ("episode_metrics", "float64", "n × metrics_len"),
+    ("metrics_mask", "uint8", "n"),
+];
+
+/// Header of a step response.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[type_name("TensiongymStepResponse")]
+#[repr(C)]
+pub struct StepResponse {
+    /// [`PROTOCOL_VERSION`].
+    pub version: u32,
+    /// 0: stepped, the body holds the sections; 1: refused, the body is the
+    /// UTF-8 error message and nothing stepped.
+    pub status: u32,
+    /// The request's sequence number.
+    pub seq: u64,
+    /// Envs in the batch.
+    pub num_envs: u32,
+    /// Observation length of one env.
+    pub observation_len: u32,
+    /// Info columns of one env.
+    pub info_len: u32,
+    /// Episode-metric columns of one env.
+    pub metrics_len: u32,
+    /// Byte offset of each section of [`SECTION_LAYOUT`] in the body.
+    pub offsets: [u64; SECTIONS],
+}
+
+/// The body layout for a batch's sizes: each section's byte offset, and
+/// the total length.
+pub fn layout(
+    num_envs: usize,
+    observation_len: usize,
+    info_len: usize,
+    metrics_len: usize,
+) -> ([u64; SECTIONS], usize) {
+    let n = num_envs;
+    let sizes = [
+        4 * n * observation_len,
+        8 * n,
+        n,
+        n,
+        8 * n * info_len,
+        4 * n * observation_len,
+        8 * n * info_len,
+        n,
+        8 * n * metrics_len,
+        n,
+    ];
+    let mut offsets = [0u64; SECTIONS];
+    let mut at = 0usize;
+    for (offset, size) in offsets.iter_mut().zip(sizes) {
+        *offset = at as u64;
+        at = (at + size).div_ceil(8) * 8;
+    }
+    (offsets, at)
+}
+
+/// `P/control`.
+pub fn control_service(prefix: &str) -> String {
+    format!("{prefix}/control")
+}
+
+/// `P/batch/<id>/step`.
+pub fn step_service(prefix: &str, batch: u64) -> String {
+    format!("{prefix}/batch/{batch}/step")
+}
+
+/// `P/request`.
+pub fn request_event(prefix: &str) -> String {
+    format!("{prefix}/request")
+}
+
+/// `P/response`.
+pub fn response_event(prefix: &str) -> String {
+    format!("{prefix}/response")
+}

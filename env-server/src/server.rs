@@ -1,0 +1,474 @@
+//! The server loop: one iceoryx2 node, a control service, a step service
+//! per batch, and a WaitSet that sleeps until a client's request event (or
+//! the housekeeping tick) wakes it.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+use std::time::Duration;
+
+use anyhow::{Context, anyhow};
+use baselines::factory::Controllers;
+use env_core::batch::{AutoresetMode, Batch};
+use env_core::env::{ACTION_LEN, EnvConfig, INFO_LEN, OBS_BOUND, ResetOptions, info_columns};
+use env_core::metrics::metric_names;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::server::Server;
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use serde::Deserialize;
+use serde_json::{Value, json};
+
+use crate::protocol::{
+    self, Command, ControlRequest, ControlResponse, PROTOCOL_VERSION, SECTIONS, StepRequest,
+    StepResponse,
+};
+
+type ControlServer = Server<ipc::Service, [u8], ControlRequest, [u8], ControlResponse>;
+type StepServer = Server<ipc::Service, [f32], StepRequest, [u8], StepResponse>;
+
+/// Server settings.
+#[derive(Debug, Clone)]
+pub struct Settings {
+    /// Service-name prefix.
+    pub name: String,
+    /// Most envs in one batch.
+    pub max_envs: usize,
+    /// Clients the services admit.
+    pub max_clients: usize,
+}
+
+/// A hosted batch and its step service.
+struct Hosted {
+    batch: Batch,
+    server: StepServer,
+}
+
+/// The body of a create request.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CreateBody {
+    #[serde(default)]
+    config: Value,
+    num_envs: usize,
+    #[serde(default)]
+    threads: usize,
+    #[serde(default)]
+    autoreset: AutoresetMode,
+}
+
+/// The body of a reset request.
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct ResetBody {
+    #[serde(default)]
+    seed: Option<u64>,
+    #[serde(default)]
+    options: Option<ResetOptions>,
+    #[serde(default)]
+    mask: Option<Vec<bool>>,
+}
+
+struct State {
+    settings: Settings,
+    batches: BTreeMap<u64, Hosted>,
+    next_id: u64,
+}
+
+/// Serves until SIGINT or SIGTERM.
+pub fn run(settings: Settings) -> anyhow::Result<()> {
+    // iceoryx2 warns that no config file was found; say only what matters.
+    set_log_level_from_env_or(LogLevel::Error);
+    let node = NodeBuilder::new()
+        .name(&"tensiongym-server".try_into()?)
+        .create::<ipc::Service>()
+        .context("cannot create the iceoryx2 node")?;
+    let name = settings.name.clone();
+    let service_name = |s: String| -> anyhow::Result<ServiceName> {
+        ServiceName::new(&s).map_err(|e| anyhow!("invalid service name {s:?}: {e:?}"))
+    };
+    let control = node
+        .service_builder(&service_name(protocol::control_service(&name))?)
+        .request_response::<[u8], [u8]>()
+        .request_user_header::<ControlRequest>()
+        .response_user_header::<ControlResponse>()
+        .max_clients(settings.max_clients)
+        .max_servers(1)
+        .max_active_requests_per_client(2)
+        .max_response_buffer_size(2)
+        .create()
+        .map_err(|e| {
+            anyhow!("cannot serve {name:?} (is another server using that --name?): {e:?}")
+        })?;
+    let control_server = control
+        .server_builder()
+        .initial_max_slice_len(4096)
+        .allocation_strategy(AllocationStrategy::PowerOfTwo)
+        .create()
+        .map_err(|e| anyhow!("cannot create the control server: {e:?}"))?;
+    let requests = node
+        .service_builder(&service_name(protocol::request_event(&name))?)
+        .event()
+        .open_or_create()
+        .map_err(|e| anyhow!("cannot open the request event: {e:?}"))?;
+    let listener = requests
+        .listener_builder()
+        .create()
+        .map_err(|e| anyhow!("cannot listen for requests: {e:?}"))?;
+    let responses = node
+        .service_builder(&service_name(protocol::response_event(&name))?)
+        .event()
+        .open_or_create()
+        .map_err(|e| anyhow!("cannot open the response event: {e:?}"))?;
+    let notifier = responses
+        .notifier_builder()
+        .create()
+        .map_err(|e| anyhow!("cannot notify responses: {e:?}"))?;
+    let waitset = WaitSetBuilder::new()
+        .create::<ipc::Service>()
+        .map_err(|e| anyhow!("cannot create the wait set: {e:?}"))?;
+    let request_guard = waitset
+        .attach_notification(&listener)
+        .map_err(|e| anyhow!("cannot wait for requests: {e:?}"))?;
+    let tick = waitset
+        .attach_interval(Duration::from_secs(1))
+        .map_err(|e| anyhow!("cannot attach the housekeeping tick: {e:?}"))?;
+    eprintln!("tensiongym-server: serving {name:?} (protocol {PROTOCOL_VERSION})");
+    let mut state = State {
+        settings,
+        batches: BTreeMap::new(),
+        next_id: 1,
+    };
+    let mut failure = None;
+    let result = waitset.wait_and_process(|id| {
+        if id.has_event_from(&request_guard) {
+            // Drain the notifications, or the wait set wakes at once again.
+            let _ = listener.try_wait(|_| {});
+            if let Err(e) = state.serve(&node, &control_server, &notifier) {
+                failure = Some(e);
+                return CallbackProgression::Stop;
+            }
+        }
+        if id.has_event_from(&tick) {
+            node.try_cleanup_dead_nodes();
+        }
+        CallbackProgression::Continue
+    });
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    match result {
+        Ok(WaitSetRunResult::Interrupt | WaitSetRunResult::TerminationRequest) => {
+            eprintln!("tensiongym-server: interrupted, shutting down");
+            Ok(())
+        }
+        Ok(_) => Ok(()),
+        Err(e) => Err(anyhow!("waiting failed: {e:?}")),
+    }
+}
+
+impl State {
+    /// Answers every pending control and step request.
+    fn serve(
+        &mut self,
+        node: &Node<ipc::Service>,
+        control: &ControlServer,
+        notifier: &Notifier<ipc::Service>,
+    ) -> anyhow::Result<()> {
+        let mut answered = false;
+        while let Some(request) = control
+            .receive()
+            .map_err(|e| anyhow!("control receive: {e:?}"))?
+        {
+            let header = *request.user_header();
+            let (status, batch, body) = match self.control(node, header, request.payload()) {
+                Ok((batch, body)) => (0, batch, body),
+                Err(message) => (1, header.batch, json!({ "error": message })),
+            };
+            let bytes = serde_json::to_vec(&body)?;
+            let mut response = request
+                .loan_slice_uninit(bytes.len())
+                .map_err(|e| anyhow!("control loan: {e:?}"))?;
+            *response.user_header_mut() = ControlResponse {
+                version: PROTOCOL_VERSION,
+                status,
+                batch,
+            };
+            response
+                .write_from_slice(&bytes)
+                .send()
+                .map_err(|e| anyhow!("control send: {e:?}"))?;
+            answered = true;
+        }
+        for (&id, hosted) in &mut self.batches {
+            while let Some(request) = hosted
+                .server
+                .receive()
+                .map_err(|e| anyhow!("step receive: {e:?}"))?
+            {
+                let header = *request.user_header();
+                let (status, body, reply) = match step(id, hosted, header, request.payload()) {
+                    Ok((reply, body)) => (0, body, reply),
+                    Err(message) => (1, message.into_bytes(), StepResponse::default()),
+                };
+                let mut response = request
+                    .loan_slice_uninit(body.len())
+                    .map_err(|e| anyhow!("step loan: {e:?}"))?;
+                *response.user_header_mut() = StepResponse {
+                    version: PROTOCOL_VERSION,
+                    status,
+                    seq: header.seq,
+                    ..reply
+                };
+                response
+                    .write_from_slice(&body)
+                    .send()
+                    .map_err(|e| anyhow!("step send: {e:?}"))?;
+                answered = true;
+            }
+        }
+        if answered {
+            notifier.notify().map_err(|e| anyhow!("notify: {e:?}"))?;
+        }
+        Ok(())
+    }
+
+    /// One control request: the batch it concerns and the reply body, or
+    /// the message of a refusal.
+    fn control(
+        &mut self,
+        node: &Node<ipc::Service>,
+        header: ControlRequest,
+        body: &[u8],
+    ) -> Result<(u64, Value), String> {
+        if header.version != PROTOCOL_VERSION {
+            return Err(format!(
+                "protocol version {} is not this server's {PROTOCOL_VERSION}",
+                header.version
+            ));
+        }
+        let command = Command::from_u32(header.command)
+            .ok_or_else(|| format!("unknown command {}", header.command))?;
+        let parse = |what: &str| -> Result<Value, String> {
+            if body.is_empty() {
+                return Ok(json!({}));
+            }
+            serde_json::from_slice(body).map_err(|e| format!("{what}: the body is not JSON: {e}"))
+        };
+        match command {
+            Command::Handshake => Ok((
+                0,
+                json!({
+                    "protocol_version": PROTOCOL_VERSION,
+                    "server_version": env!("CARGO_PKG_VERSION"),
+                }),
+            )),
+            Command::Create => {
+                let create: CreateBody =
+                    serde_json::from_value(parse("create")?).map_err(|e| format!("create: {e}"))?;
+                if create.num_envs == 0 || create.num_envs > self.settings.max_envs {
+                    return Err(format!(
+                        "create: num_envs = {} must be 1 … {}",
+                        create.num_envs, self.settings.max_envs
+                    ));
+                }
+                let config_text = if create.config.is_null() {
+                    "{}".to_string()
+                } else {
+                    create.config.to_string()
+                };
+                let config = EnvConfig::from_json(&config_text)
+                    .map_err(|e| format!("create: config: {e}"))?;
+                let batch = Batch::new(
+                    config,
+                    Arc::new(Controllers::default()),
+                    create.num_envs,
+                    create.threads,
+                    create.autoreset,
+                )
+                .map_err(|e| format!("create: {e}"))?;
+                let id = self.next_id;
+                let server = self
+                    .step_server(node, id, &batch)
+                    .map_err(|e| format!("create: {e}"))?;
+                self.next_id += 1;
+                let description = describe(&batch);
+                self.batches.insert(id, Hosted { batch, server });
+                Ok((id, description))
+            }
+            Command::Reset => {
+                let hosted = self.hosted(header.batch)?;
+                let reset: ResetBody =
+                    serde_json::from_value(parse("reset")?).map_err(|e| format!("reset: {e}"))?;
+                hosted
+                    .batch
+                    .reset(
+                        reset.seed,
+                        &reset.options.unwrap_or_default(),
+                        reset.mask.as_deref(),
+                    )
+                    .map_err(|e| format!("reset: {e}"))?;
+                let b = hosted.batch.buffers();
+                Ok((
+                    header.batch,
+                    json!({ "observations": b.observations, "infos": b.infos }),
+                ))
+            }
+            Command::Close => {
+                self.batches
+                    .remove(&header.batch)
+                    .ok_or_else(|| format!("close: no batch {}", header.batch))?;
+                Ok((header.batch, json!({})))
+            }
+            Command::Describe => {
+                let hosted = self.hosted(header.batch)?;
+                Ok((header.batch, describe(&hosted.batch)))
+            }
+        }
+    }
+
+    fn hosted(&mut self, id: u64) -> Result<&mut Hosted, String> {
+        self.batches
+            .get_mut(&id)
+            .ok_or_else(|| format!("no batch {id}"))
+    }
+
+    /// The step service of batch `id`, sized for it.
+    fn step_server(
+        &self,
+        node: &Node<ipc::Service>,
+        id: u64,
+        batch: &Batch,
+    ) -> Result<StepServer, String> {
+        let name = protocol::step_service(&self.settings.name, id);
+        let service = node
+            .service_builder(&ServiceName::new(&name).map_err(|e| format!("{e:?}"))?)
+            .request_response::<[f32], [u8]>()
+            .request_user_header::<StepRequest>()
+            .response_user_header::<StepResponse>()
+            .max_clients(self.settings.max_clients)
+            .max_servers(1)
+            .max_active_requests_per_client(1)
+            .max_response_buffer_size(1)
+            .max_loaned_requests(1)
+            .max_borrowed_responses_per_pending_response(1)
+            .open_or_create()
+            .map_err(|e| format!("step service {name:?}: {e:?}"))?;
+        let (_, bytes) = protocol::layout(
+            batch.num_envs(),
+            batch.observation_len(),
+            INFO_LEN,
+            metric_names().len(),
+        );
+        service
+            .server_builder()
+            .initial_max_slice_len(bytes)
+            .max_loaned_responses_per_request(1)
+            .create()
+            .map_err(|e| format!("step server {name:?}: {e:?}"))
+    }
+}
+
+/// Steps `hosted` with `actions`: the response header and body, or the
+/// message of a refusal (nothing stepped).
+fn step(
+    id: u64,
+    hosted: &mut Hosted,
+    header: StepRequest,
+    actions: &[f32],
+) -> Result<(StepResponse, Vec<u8>), String> {
+    if header.version != PROTOCOL_VERSION {
+        return Err(format!(
+            "protocol version {} is not this server's {PROTOCOL_VERSION}",
+            header.version
+        ));
+    }
+    if header.batch != id {
+        return Err(format!(
+            "step request for batch {} on batch {id}'s service",
+            header.batch
+        ));
+    }
+    hosted.batch.step(actions).map_err(|e| e.to_string())?;
+    let batch = &hosted.batch;
+    let b = batch.buffers();
+    let metrics_len = metric_names().len();
+    let (offsets, total) = protocol::layout(
+        batch.num_envs(),
+        batch.observation_len(),
+        INFO_LEN,
+        metrics_len,
+    );
+    let mut body = vec![0u8; total];
+    let sections: [Vec<u8>; SECTIONS] = [
+        b.observations
+            .iter()
+            .flat_map(|x| x.to_le_bytes())
+            .collect(),
+        b.rewards.iter().flat_map(|x| x.to_le_bytes()).collect(),
+        b.terminated.clone(),
+        b.truncated.clone(),
+        b.infos.iter().flat_map(|x| x.to_le_bytes()).collect(),
+        b.final_observations
+            .iter()
+            .flat_map(|x| x.to_le_bytes())
+            .collect(),
+        b.final_infos.iter().flat_map(|x| x.to_le_bytes()).collect(),
+        b.final_mask.clone(),
+        b.episode_metrics
+            .iter()
+            .flat_map(|x| x.to_le_bytes())
+            .collect(),
+        b.metrics_mask.clone(),
+    ];
+    for (offset, section) in offsets.iter().zip(&sections) {
+        let at = *offset as usize;
+        body[at..at + section.len()].copy_from_slice(section);
+    }
+    let reply = StepResponse {
+        num_envs: batch.num_envs() as u32,
+        observation_len: batch.observation_len() as u32,
+        info_len: INFO_LEN as u32,
+        metrics_len: metrics_len as u32,
+        offsets,
+        ..StepResponse::default()
+    };
+    Ok((reply, body))
+}
+
+/// What a client needs to build its spaces and read the step sections.
+fn describe(batch: &Batch) -> Value {
+    // A batch has at least one env (Batch::new refuses zero).
+    let Some(env) = batch.env(0) else {
+        return json!({});
+    };
+    let features: Vec<Value> = env
+        .features()
+        .iter()
+        .map(|f| json!({"name": f.name, "unit": f.unit, "offset": f.offset, "scale": f.scale, "description": f.description}))
+        .collect();
+    json!({
+        "num_envs": batch.num_envs(),
+        "autoreset": batch.autoreset(),
+        "observation": {
+            "shape": [batch.observation_len()],
+            "dtype": "float32",
+            "low": -OBS_BOUND,
+            "high": OBS_BOUND,
+            "features": features,
+        },
+        "action": {
+            "shape": [ACTION_LEN],
+            "dtype": "float32",
+            "low": -1.0,
+            "high": 1.0,
+            "names": ["left", "right"],
+            "mode": env.config().action_mode,
+        },
+        "info_columns": info_columns().into_iter().map(|(n, u)| json!({"name": n, "unit": u})).collect::<Vec<_>>(),
+        "metric_names": metric_names(),
+        "step_sections": protocol::SECTION_LAYOUT
+            .iter()
+            .map(|(name, dtype, length)| json!({"name": name, "dtype": dtype, "length": length}))
+            .collect::<Vec<_>>(),
+    })
+}
