@@ -11,6 +11,7 @@ use baselines::factory::Controllers;
 use env_core::batch::{AutoresetMode, Batch};
 use env_core::env::{ACTION_LEN, EnvConfig, INFO_LEN, OBS_BOUND, ResetOptions, info_columns};
 use env_core::metrics::metric_names;
+use iceoryx2::identifiers::UniqueClientId;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::server::Server;
 use iceoryx2::prelude::*;
@@ -41,6 +42,9 @@ pub struct Settings {
 struct Hosted {
     batch: Batch,
     server: StepServer,
+    /// The control client that created it: when that client is gone (closed,
+    /// or its process died and iceoryx2 cleaned up after it), so is the batch.
+    owner: UniqueClientId,
 }
 
 /// The body of a create request.
@@ -150,6 +154,12 @@ pub fn run(settings: Settings) -> anyhow::Result<()> {
         }
         if id.has_event_from(&tick) {
             node.try_cleanup_dead_nodes();
+            let mut live = Vec::new();
+            control.dynamic_config().list_clients(|client| {
+                live.push(client.client_id);
+                CallbackProgression::Continue
+            });
+            state.free_orphans(&live);
         }
         CallbackProgression::Continue
     });
@@ -180,7 +190,9 @@ impl State {
             .map_err(|e| anyhow!("control receive: {e:?}"))?
         {
             let header = *request.user_header();
-            let (status, batch, body) = match self.control(node, header, request.payload()) {
+            let origin = request.origin();
+            let (status, batch, body) = match self.control(node, header, origin, request.payload())
+            {
                 Ok((batch, body)) => (0, batch, body),
                 Err(message) => (1, header.batch, json!({ "error": message })),
             };
@@ -238,6 +250,7 @@ impl State {
         &mut self,
         node: &Node<ipc::Service>,
         header: ControlRequest,
+        origin: UniqueClientId,
         body: &[u8],
     ) -> Result<(u64, Value), String> {
         if header.version != PROTOCOL_VERSION {
@@ -292,7 +305,14 @@ impl State {
                     .map_err(|e| format!("create: {e}"))?;
                 self.next_id += 1;
                 let description = describe(&batch);
-                self.batches.insert(id, Hosted { batch, server });
+                self.batches.insert(
+                    id,
+                    Hosted {
+                        batch,
+                        server,
+                        owner: origin,
+                    },
+                );
                 Ok((id, description))
             }
             Command::Reset => {
@@ -324,6 +344,17 @@ impl State {
                 Ok((header.batch, describe(&hosted.batch)))
             }
         }
+    }
+
+    /// Frees the batches whose creating client is not among `live`.
+    fn free_orphans(&mut self, live: &[UniqueClientId]) {
+        self.batches.retain(|id, hosted| {
+            let alive = live.contains(&hosted.owner);
+            if !alive {
+                eprintln!("tensiongym-server: batch {id}'s client is gone; freed");
+            }
+            alive
+        });
     }
 
     fn hosted(&mut self, id: u64) -> Result<&mut Hosted, String> {

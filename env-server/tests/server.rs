@@ -320,3 +320,35 @@ fn a_second_server_with_the_same_name_is_refused() {
     drop(c);
     assert!(first.interrupt().success());
 }
+
+#[test]
+fn a_departed_clients_batches_are_freed_and_the_others_kept() {
+    let name = format!("tensiongym-test-{}-c", std::process::id());
+    let server = Server::start(&name);
+    let staying = Connection::open(&name);
+    let create = json!({"config": config(), "num_envs": 1});
+    let (status, kept, _) = staying.call(Command::Create as u32, 0, create.clone());
+    assert_eq!(status, 0);
+    let leaving = Connection::open(&name);
+    let (status, gone, _) = leaving.call(Command::Create as u32, 0, create);
+    assert_eq!(status, 0);
+    drop(leaving);
+    // Freed at the next housekeeping tick (every second).
+    let deadline = Instant::now() + Duration::from_secs(5);
+    loop {
+        let (status, _, e) = staying.call(Command::Describe as u32, gone, json!({}));
+        if status == 1 {
+            assert!(e["error"].as_str().unwrap().contains("no batch"));
+            break;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "batch {gone} outlived its client"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let (status, _, _) = staying.call(Command::Describe as u32, kept, json!({}));
+    assert_eq!(status, 0, "the staying client's batch is kept");
+    drop(staying);
+    assert!(server.interrupt().success());
+}
