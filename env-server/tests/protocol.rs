@@ -1,0 +1,87 @@
+//! The wire headers' sizes and field offsets, which the Python mirror must
+//! match: the numbers here follow from `#[repr(C)]` by hand (fields in
+//! order, each at a multiple of its alignment).
+
+use std::mem::{offset_of, size_of};
+
+use env_server::protocol::{
+    ControlRequest, ControlResponse, SECTION_LAYOUT, SECTIONS, StepRequest, StepResponse, layout,
+};
+
+#[test]
+fn headers_have_the_documented_layout() {
+    assert_eq!(size_of::<ControlRequest>(), 16);
+    assert_eq!(
+        [
+            offset_of!(ControlRequest, version),
+            offset_of!(ControlRequest, command),
+            offset_of!(ControlRequest, batch)
+        ],
+        [0, 4, 8]
+    );
+    assert_eq!(size_of::<ControlResponse>(), 16);
+    assert_eq!(
+        [
+            offset_of!(ControlResponse, version),
+            offset_of!(ControlResponse, status),
+            offset_of!(ControlResponse, batch)
+        ],
+        [0, 4, 8]
+    );
+    assert_eq!(size_of::<StepRequest>(), 24);
+    assert_eq!(
+        [
+            offset_of!(StepRequest, version),
+            offset_of!(StepRequest, reserved),
+            offset_of!(StepRequest, batch),
+            offset_of!(StepRequest, seq)
+        ],
+        [0, 4, 8, 16]
+    );
+    assert_eq!(size_of::<StepResponse>(), 32 + 8 * SECTIONS);
+    assert_eq!(
+        [
+            offset_of!(StepResponse, version),
+            offset_of!(StepResponse, status),
+            offset_of!(StepResponse, seq),
+            offset_of!(StepResponse, num_envs),
+            offset_of!(StepResponse, observation_len),
+            offset_of!(StepResponse, info_len),
+            offset_of!(StepResponse, metrics_len),
+            offset_of!(StepResponse, offsets)
+        ],
+        [0, 4, 8, 16, 20, 24, 28, 32]
+    );
+}
+
+#[test]
+fn step_sections_are_aligned_and_disjoint() {
+    let (n, obs, info, metrics) = (3, 7, 5, 4);
+    let (offsets, total) = layout(n, obs, info, metrics);
+    let element = |dtype: &str| match dtype {
+        "float32" => 4,
+        "float64" => 8,
+        "uint8" => 1,
+        other => panic!("unknown dtype {other}"),
+    };
+    let count = |length: &str| {
+        if length.starts_with("n × observation_len") {
+            n * obs
+        } else if length.starts_with("n × info_len") {
+            n * info
+        } else if length.starts_with("n × metrics_len") {
+            n * metrics
+        } else {
+            assert_eq!(length, "n");
+            n
+        }
+    };
+    let mut end = 0;
+    for (k, (name, dtype, length)) in SECTION_LAYOUT.iter().enumerate() {
+        let at = offsets[k] as usize;
+        assert_eq!(at % 8, 0, "{name} at {at}");
+        assert!(at >= end, "{name} overlaps the section before it");
+        end = at + element(dtype) * count(length);
+    }
+    assert!(total >= end && total - end < 8);
+}
