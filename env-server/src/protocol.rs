@@ -3,8 +3,10 @@
 //! by the Python client's protocol module (issue 7).
 //!
 //! Services under the server's `--name` prefix P:
-//! - `P/control`: request-response, `[u8]` JSON bodies both ways, with
-//!   [`ControlRequest`] / [`ControlResponse`] user headers;
+//! - `P/control`: request-response, `[u8]` JSON bodies both ways (raw bytes
+//!   for snapshots and images, see [`Command`]), with [`ControlRequest`] /
+//!   [`ControlResponse`] user headers; refusals are always JSON
+//!   `{"error": message}` with status 1;
 //! - `P/batch/<id>/step`: request-response, `[f32]` actions (num_envs × 2)
 //!   with a [`StepRequest`] header, answered by a `[u8]` body of flat
 //!   sections (see [`SECTION_LAYOUT`]) with a [`StepResponse`] header;
@@ -34,6 +36,15 @@ pub enum Command {
     /// Body `{}`; reply the observation/action specs, the info and metric
     /// columns and the autoreset mode.
     Describe = 5,
+    /// Env `ControlRequest::env`'s snapshot: body `{}`; the reply body is
+    /// the snapshot's raw bytes (not JSON).
+    Snapshot = 6,
+    /// Restores env `ControlRequest::env`: the request body is a snapshot's
+    /// raw bytes (not JSON); reply `{}`.
+    Restore = 7,
+    /// Draws env `ControlRequest::env`: body `{"width", "height"}`; the
+    /// reply body is width × height × 3 RGB bytes (not JSON).
+    Render = 8,
 }
 
 impl Command {
@@ -45,6 +56,9 @@ impl Command {
             3 => Command::Reset,
             4 => Command::Close,
             5 => Command::Describe,
+            6 => Command::Snapshot,
+            7 => Command::Restore,
+            8 => Command::Render,
             _ => return None,
         })
     }
@@ -61,6 +75,10 @@ pub struct ControlRequest {
     pub command: u32,
     /// The batch it acts on (0 for handshake and create).
     pub batch: u64,
+    /// The env of the batch it acts on (snapshot, restore, render).
+    pub env: u32,
+    /// Reserved, 0.
+    pub reserved: u32,
 }
 
 /// Header of a control response.

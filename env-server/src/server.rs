@@ -72,6 +72,14 @@ struct ResetBody {
     mask: Option<Vec<bool>>,
 }
 
+/// A control reply body.
+enum Reply {
+    /// Sent as JSON.
+    Json(Value),
+    /// Sent as they are (snapshots, images).
+    Bytes(Vec<u8>),
+}
+
 struct State {
     settings: Settings,
     batches: BTreeMap<u64, Hosted>,
@@ -191,12 +199,16 @@ impl State {
         {
             let header = *request.user_header();
             let origin = request.origin();
-            let (status, batch, body) = match self.control(node, header, origin, request.payload())
+            let (status, batch, bytes) = match self.control(node, header, origin, request.payload())
             {
-                Ok((batch, body)) => (0, batch, body),
-                Err(message) => (1, header.batch, json!({ "error": message })),
+                Ok((batch, Reply::Json(body))) => (0, batch, serde_json::to_vec(&body)?),
+                Ok((batch, Reply::Bytes(bytes))) => (0, batch, bytes),
+                Err(message) => (
+                    1,
+                    header.batch,
+                    serde_json::to_vec(&json!({ "error": message }))?,
+                ),
             };
-            let bytes = serde_json::to_vec(&body)?;
             let mut response = request
                 .loan_slice_uninit(bytes.len())
                 .map_err(|e| anyhow!("control loan: {e:?}"))?;
@@ -252,7 +264,7 @@ impl State {
         header: ControlRequest,
         origin: UniqueClientId,
         body: &[u8],
-    ) -> Result<(u64, Value), String> {
+    ) -> Result<(u64, Reply), String> {
         if header.version != PROTOCOL_VERSION {
             return Err(format!(
                 "protocol version {} is not this server's {PROTOCOL_VERSION}",
@@ -267,14 +279,15 @@ impl State {
             }
             serde_json::from_slice(body).map_err(|e| format!("{what}: the body is not JSON: {e}"))
         };
+        let json = |batch: u64, value: Value| Ok((batch, Reply::Json(value)));
         match command {
-            Command::Handshake => Ok((
+            Command::Handshake => json(
                 0,
                 json!({
                     "protocol_version": PROTOCOL_VERSION,
                     "server_version": env!("CARGO_PKG_VERSION"),
                 }),
-            )),
+            ),
             Command::Create => {
                 let create: CreateBody =
                     serde_json::from_value(parse("create")?).map_err(|e| format!("create: {e}"))?;
@@ -313,7 +326,7 @@ impl State {
                         owner: origin,
                     },
                 );
-                Ok((id, description))
+                json(id, description)
             }
             Command::Reset => {
                 let hosted = self.hosted(header.batch)?;
@@ -328,20 +341,45 @@ impl State {
                     )
                     .map_err(|e| format!("reset: {e}"))?;
                 let b = hosted.batch.buffers();
-                Ok((
+                json(
                     header.batch,
                     json!({ "observations": b.observations, "infos": b.infos }),
-                ))
+                )
             }
             Command::Close => {
                 self.batches
                     .remove(&header.batch)
                     .ok_or_else(|| format!("close: no batch {}", header.batch))?;
-                Ok((header.batch, json!({})))
+                json(header.batch, json!({}))
             }
             Command::Describe => {
                 let hosted = self.hosted(header.batch)?;
-                Ok((header.batch, describe(&hosted.batch)))
+                json(header.batch, describe(&hosted.batch))
+            }
+            Command::Snapshot => {
+                let env = self.env(header)?;
+                let bytes = env.snapshot().map_err(|e| format!("snapshot: {e}"))?;
+                Ok((header.batch, Reply::Bytes(bytes)))
+            }
+            Command::Restore => {
+                let env = self.env(header)?;
+                env.restore(body).map_err(|e| format!("restore: {e}"))?;
+                json(header.batch, json!({}))
+            }
+            Command::Render => {
+                #[derive(Deserialize)]
+                #[serde(deny_unknown_fields)]
+                struct Size {
+                    width: u32,
+                    height: u32,
+                }
+                let size: Size =
+                    serde_json::from_value(parse("render")?).map_err(|e| format!("render: {e}"))?;
+                let env = self.env(header)?;
+                let image = env
+                    .render(size.width, size.height)
+                    .map_err(|e| format!("render: {e}"))?;
+                Ok((header.batch, Reply::Bytes(image.data)))
             }
         }
     }
@@ -355,6 +393,16 @@ impl State {
             }
             alive
         });
+    }
+
+    /// The env a request names.
+    fn env(&mut self, header: ControlRequest) -> Result<&mut env_core::env::Env, String> {
+        let hosted = self.hosted(header.batch)?;
+        let n = hosted.batch.num_envs();
+        hosted
+            .batch
+            .env_mut(header.env as usize)
+            .ok_or_else(|| format!("env {} is not in the batch of {n}", header.env))
     }
 
     fn hosted(&mut self, id: u64) -> Result<&mut Hosted, String> {

@@ -10,14 +10,16 @@ use env_server::protocol::{
 
 #[test]
 fn headers_have_the_documented_layout() {
-    assert_eq!(size_of::<ControlRequest>(), 16);
+    assert_eq!(size_of::<ControlRequest>(), 24);
     assert_eq!(
         [
             offset_of!(ControlRequest, version),
             offset_of!(ControlRequest, command),
-            offset_of!(ControlRequest, batch)
+            offset_of!(ControlRequest, batch),
+            offset_of!(ControlRequest, env),
+            offset_of!(ControlRequest, reserved)
         ],
-        [0, 4, 8]
+        [0, 4, 8, 16, 20]
     );
     assert_eq!(size_of::<ControlResponse>(), 16);
     assert_eq!(

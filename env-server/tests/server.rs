@@ -119,20 +119,27 @@ impl Connection {
     /// A control call: (status, batch, reply).
     fn call(&self, command: u32, batch: u64, body: Value) -> (u32, u64, Value) {
         let bytes = serde_json::to_vec(&body).unwrap();
+        let (status, batch, reply) = self.call_raw(command, batch, 0, &bytes);
+        (status, batch, serde_json::from_slice(&reply).unwrap())
+    }
+
+    /// A control call with raw bytes both ways, on env `env`.
+    fn call_raw(&self, command: u32, batch: u64, env: u32, bytes: &[u8]) -> (u32, u64, Vec<u8>) {
         let mut request = self.control.loan_slice_uninit(bytes.len()).unwrap();
         *request.user_header_mut() = ControlRequest {
             version: PROTOCOL_VERSION,
             command,
             batch,
+            env,
+            reserved: 0,
         };
-        let pending = request.write_from_slice(&bytes).send().unwrap();
+        let pending = request.write_from_slice(bytes).send().unwrap();
         self.notifier.notify().unwrap();
         let deadline = Instant::now() + Duration::from_secs(60);
         loop {
             if let Some(response) = pending.receive().unwrap() {
                 let h = *response.user_header();
-                let reply = serde_json::from_slice(response.payload()).unwrap();
-                return (h.status, h.batch, reply);
+                return (h.status, h.batch, response.payload().to_vec());
             }
             assert!(Instant::now() < deadline, "no control response");
             self.listener
@@ -271,6 +278,29 @@ fn a_client_steps_a_batch_bit_identically_to_an_in_process_one() {
         assert_eq!(section(3, 2), &b.truncated[..]);
         assert_eq!(section(7, 2), &b.final_mask[..]);
     }
+
+    // A snapshot of env 1 restored later continues bit-identically.
+    let (status, _, snapshot) = c.call_raw(Command::Snapshot as u32, batch, 1, &[]);
+    assert_eq!(status, 0);
+    let (_, after) = stepper.step(&[0.1, 0.1, 0.2, 0.2], 10);
+    stepper.step(&[0.5, 0.5, 0.5, 0.5], 11);
+    let (status, _, _) = c.call_raw(Command::Restore as u32, batch, 1, &snapshot);
+    assert_eq!(status, 0);
+    let (h, again) = stepper.step(&[0.1, 0.1, 0.2, 0.2], 12);
+    let env1 = |body: &[u8]| {
+        let at = h.offsets[0] as usize + 4 * n_obs;
+        body[at..at + 4 * n_obs].to_vec()
+    };
+    assert_eq!(env1(&after), env1(&again));
+    let (status, _, e) = c.call_raw(Command::Restore as u32, batch, 1, b"garbage");
+    assert_eq!(status, 1);
+    assert!(String::from_utf8_lossy(&e).contains("not an env snapshot"));
+    let (status, _, e) = c.call_raw(Command::Snapshot as u32, batch, 5, &[]);
+    assert_eq!(status, 1);
+    assert!(String::from_utf8_lossy(&e).contains("env 5 is not in the batch of 2"));
+    let size = serde_json::to_vec(&json!({"width": 64, "height": 48})).unwrap();
+    let (status, _, image) = c.call_raw(Command::Render as u32, batch, 0, &size);
+    assert_eq!((status, image.len()), (0, 64 * 48 * 3));
 
     // Bad input is refused with a message; nothing is lost.
     let (h, body) = stepper.step(&[0.0; 3], 9);
