@@ -28,6 +28,12 @@ def sim() -> Path:
     return _binary("tensiongym-sim", "TENSIONGYM_SIM")
 
 
+@pytest.fixture(scope="session")
+def server() -> Path:
+    """Path of the tensiongym-server binary."""
+    return _binary("tensiongym-server", "TENSIONGYM_SERVER")
+
+
 def run(binary: Path, *args: str) -> subprocess.CompletedProcess[str]:
     """Runs a CLI and returns its completed process (never raises on exit code)."""
     return subprocess.run([str(binary), *args], capture_output=True, text=True, timeout=120)

@@ -20,10 +20,17 @@ struct Args {
     /// Clients each service admits.
     #[arg(long, default_value_t = 16)]
     max_clients: usize,
+    /// Print the wire headers' type names, sizes and offsets as JSON and exit.
+    #[arg(long)]
+    describe_protocol: bool,
 }
 
 fn main() -> ExitCode {
     let args = Args::parse();
+    if args.describe_protocol {
+        println!("{:#}", env_server::protocol::describe());
+        return ExitCode::SUCCESS;
+    }
     let settings = server::Settings {
         name: args.name,
         max_envs: args.max_envs,

@@ -206,3 +206,67 @@ pub fn request_event(prefix: &str) -> String {
 pub fn response_event(prefix: &str) -> String {
     format!("{prefix}/response")
 }
+
+/// The headers' type names, sizes and field offsets, and the step
+/// sections, as JSON: what `tensiongym-server --describe-protocol` prints
+/// for the Python mirror's test.
+pub fn describe() -> serde_json::Value {
+    use std::mem::{offset_of, size_of};
+    let header = |type_name: &str, size: usize, fields: Vec<(&str, usize, &str)>| {
+        serde_json::json!({
+            "type_name": type_name,
+            "size": size,
+            "fields": fields
+                .into_iter()
+                .map(|(name, offset, ty)| serde_json::json!({"name": name, "offset": offset, "type": ty}))
+                .collect::<Vec<_>>(),
+        })
+    };
+    serde_json::json!({
+        "protocol_version": PROTOCOL_VERSION,
+        "headers": {
+            "ControlRequest": header("TensiongymControlRequest", size_of::<ControlRequest>(), vec![
+                ("version", offset_of!(ControlRequest, version), "u32"),
+                ("command", offset_of!(ControlRequest, command), "u32"),
+                ("batch", offset_of!(ControlRequest, batch), "u64"),
+                ("env", offset_of!(ControlRequest, env), "u32"),
+                ("reserved", offset_of!(ControlRequest, reserved), "u32"),
+            ]),
+            "ControlResponse": header("TensiongymControlResponse", size_of::<ControlResponse>(), vec![
+                ("version", offset_of!(ControlResponse, version), "u32"),
+                ("status", offset_of!(ControlResponse, status), "u32"),
+                ("batch", offset_of!(ControlResponse, batch), "u64"),
+            ]),
+            "StepRequest": header("TensiongymStepRequest", size_of::<StepRequest>(), vec![
+                ("version", offset_of!(StepRequest, version), "u32"),
+                ("reserved", offset_of!(StepRequest, reserved), "u32"),
+                ("batch", offset_of!(StepRequest, batch), "u64"),
+                ("seq", offset_of!(StepRequest, seq), "u64"),
+            ]),
+            "StepResponse": header("TensiongymStepResponse", size_of::<StepResponse>(), vec![
+                ("version", offset_of!(StepResponse, version), "u32"),
+                ("status", offset_of!(StepResponse, status), "u32"),
+                ("seq", offset_of!(StepResponse, seq), "u64"),
+                ("num_envs", offset_of!(StepResponse, num_envs), "u32"),
+                ("observation_len", offset_of!(StepResponse, observation_len), "u32"),
+                ("info_len", offset_of!(StepResponse, info_len), "u32"),
+                ("metrics_len", offset_of!(StepResponse, metrics_len), "u32"),
+                ("offsets", offset_of!(StepResponse, offsets), "u64[10]"),
+            ]),
+        },
+        "step_sections": SECTION_LAYOUT
+            .iter()
+            .map(|(name, dtype, length)| serde_json::json!({"name": name, "dtype": dtype, "length": length}))
+            .collect::<Vec<_>>(),
+        "commands": {
+            "handshake": Command::Handshake as u32,
+            "create": Command::Create as u32,
+            "reset": Command::Reset as u32,
+            "close": Command::Close as u32,
+            "describe": Command::Describe as u32,
+            "snapshot": Command::Snapshot as u32,
+            "restore": Command::Restore as u32,
+            "render": Command::Render as u32,
+        },
+    })
+}

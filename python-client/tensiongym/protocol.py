@@ -1,0 +1,100 @@
+"""The wire protocol of ``tensiongym-server``, mirrored from
+``env-server/src/protocol.rs``: the ``#[repr(C)]`` headers as
+``ctypes.Structure`` classes with the same iceoryx2 type names, the command
+numbers and the layout of a step response body.
+
+``tests/test_protocol_mirror.py`` checks every size and field offset here
+against what the server binary reports (``--describe-protocol``).
+"""
+
+from __future__ import annotations
+
+import ctypes
+
+PROTOCOL_VERSION = 1
+
+HANDSHAKE, CREATE, RESET, CLOSE, DESCRIBE, SNAPSHOT, RESTORE, RENDER = range(1, 9)
+"""Control command numbers."""
+
+SECTIONS = 10
+SECTION_LAYOUT = (
+    ("observations", "float32", "n × observation_len"),
+    ("rewards", "float64", "n"),
+    ("terminated", "uint8", "n"),
+    ("truncated", "uint8", "n"),
+    ("infos", "float64", "n × info_len"),
+    ("final_observations", "float32", "n × observation_len (same_step)"),
+    ("final_infos", "float64", "n × info_len (same_step)"),
+    ("final_mask", "uint8", "n"),
+    ("episode_metrics", "float64", "n × metrics_len"),
+    ("metrics_mask", "uint8", "n"),
+)
+"""The sections of a step response body, in order: (name, dtype, length)."""
+
+
+class ControlRequest(ctypes.Structure):
+    """Header of a control request."""
+
+    _fields_ = [
+        ("version", ctypes.c_uint32),
+        ("command", ctypes.c_uint32),
+        ("batch", ctypes.c_uint64),
+        ("env", ctypes.c_uint32),
+        ("reserved", ctypes.c_uint32),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "TensiongymControlRequest"
+
+
+class ControlResponse(ctypes.Structure):
+    """Header of a control response: status 0 done, 1 refused."""
+
+    _fields_ = [
+        ("version", ctypes.c_uint32),
+        ("status", ctypes.c_uint32),
+        ("batch", ctypes.c_uint64),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "TensiongymControlResponse"
+
+
+class StepRequest(ctypes.Structure):
+    """Header of a step request; the payload is the actions, env-major."""
+
+    _fields_ = [
+        ("version", ctypes.c_uint32),
+        ("reserved", ctypes.c_uint32),
+        ("batch", ctypes.c_uint64),
+        ("seq", ctypes.c_uint64),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "TensiongymStepRequest"
+
+
+class StepResponse(ctypes.Structure):
+    """Header of a step response; ``offsets`` are the byte offsets of the
+    sections of ``SECTION_LAYOUT`` in the body."""
+
+    _fields_ = [
+        ("version", ctypes.c_uint32),
+        ("status", ctypes.c_uint32),
+        ("seq", ctypes.c_uint64),
+        ("num_envs", ctypes.c_uint32),
+        ("observation_len", ctypes.c_uint32),
+        ("info_len", ctypes.c_uint32),
+        ("metrics_len", ctypes.c_uint32),
+        ("offsets", ctypes.c_uint64 * SECTIONS),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        return "TensiongymStepResponse"
+
+
+HEADERS = {cls.__name__: cls for cls in (ControlRequest, ControlResponse, StepRequest, StepResponse)}
