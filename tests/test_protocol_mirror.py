@@ -37,5 +37,6 @@ def test_headers_match_the_server(server: Path) -> None:
     commands = {
         "handshake": protocol.HANDSHAKE, "create": protocol.CREATE, "reset": protocol.RESET, "close": protocol.CLOSE,
         "describe": protocol.DESCRIBE, "snapshot": protocol.SNAPSHOT, "restore": protocol.RESTORE, "render": protocol.RENDER,
+        "set_config": protocol.SET_CONFIG,
     }
     assert rust["commands"] == commands

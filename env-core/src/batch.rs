@@ -221,6 +221,17 @@ impl Batch {
         &self.buffers
     }
 
+    /// Applies [`Env::set_config`] to every env: checked on the first, so
+    /// either all change or none.
+    pub fn set_config(&mut self, config: EnvConfig) -> Result<(), BatchError> {
+        for (index, slot) in self.slots.iter_mut().enumerate() {
+            slot.env
+                .set_config(config.clone())
+                .map_err(|source| BatchError::Env { index, source })?;
+        }
+        Ok(())
+    }
+
     /// Env `index`, if there is one.
     pub fn env(&self, index: usize) -> Option<&Env> {
         self.slots.get(index).map(|s| &s.env)

@@ -429,3 +429,42 @@ fn rendering_shows_the_vehicle_and_leaves_the_episode_alone() {
         assert_eq!(bits(&a), bits(&b));
     }
 }
+
+#[test]
+fn set_config_changes_future_resets_only_where_allowed() {
+    let mut env = Env::valve_mode(flat(1.0)).unwrap();
+    env.reset(Some(3), &ResetOptions::default()).unwrap();
+    let before = env.snapshot().unwrap();
+    let mut config = env.config().clone();
+    config.randomisation.hull_mass = [1.1, 1.1];
+    env.set_config(config.clone()).unwrap();
+    // The running episode keeps its vehicle; the next reset draws the new one.
+    assert_eq!(
+        env.run().unwrap().sim().vehicle().params().hull.mass,
+        env_core::VehicleParams::default().hull.mass
+    );
+    env.reset(Some(3), &ResetOptions::default()).unwrap();
+    let mass = env.run().unwrap().sim().vehicle().params().hull.mass;
+    assert!((mass / env_core::VehicleParams::default().hull.mass - 1.1).abs() < 1e-12);
+    // Snapshots of the old config are foreign now.
+    assert!(matches!(
+        env.restore(&before),
+        Err(EnvError::Snapshot(SnapshotError::ForeignConfig { .. }))
+    ));
+    let mut fixed = config.clone();
+    fixed.control_period = 0.02;
+    assert!(matches!(
+        env.set_config(fixed),
+        Err(EnvError::FixedSection {
+            section: "control_period"
+        })
+    ));
+    let mut invalid = config;
+    invalid.reward.envelope_scale = -1.0;
+    assert!(
+        env.set_config(invalid)
+            .unwrap_err()
+            .to_string()
+            .contains("envelope_scale = -1")
+    );
+}

@@ -45,6 +45,11 @@ pub enum Command {
     /// Draws env `ControlRequest::env`: body `{"width", "height"}`; the
     /// reply body is width × height × 3 RGB bytes (not JSON).
     Render = 8,
+    /// Body `{"field": "randomisation.hull_mass", "value": [0.8, 1.2]}`: sets
+    /// one field of the config's `scenario`, `randomisation`, `initial` or
+    /// `reward` for every env (effective at the next reset; the reward at
+    /// the next step); reply the new config.
+    SetConfig = 9,
 }
 
 impl Command {
@@ -59,6 +64,7 @@ impl Command {
             6 => Command::Snapshot,
             7 => Command::Restore,
             8 => Command::Render,
+            9 => Command::SetConfig,
             _ => return None,
         })
     }
@@ -267,6 +273,7 @@ pub fn describe() -> serde_json::Value {
             "snapshot": Command::Snapshot as u32,
             "restore": Command::Restore as u32,
             "render": Command::Render as u32,
+            "set_config": Command::SetConfig as u32,
         },
     })
 }

@@ -366,6 +366,37 @@ impl State {
                 env.restore(body).map_err(|e| format!("restore: {e}"))?;
                 json(header.batch, json!({}))
             }
+            Command::SetConfig => {
+                #[derive(Deserialize)]
+                #[serde(deny_unknown_fields)]
+                struct Set {
+                    field: String,
+                    value: Value,
+                }
+                let set: Set = serde_json::from_value(parse("set_config")?)
+                    .map_err(|e| format!("set_config: {e}"))?;
+                let hosted = self.hosted(header.batch)?;
+                let current = hosted
+                    .batch
+                    .env(0)
+                    .map(|env| env.config().clone())
+                    .ok_or("set_config: the batch has no env")?;
+                let mut tree = serde_json::to_value(&current).map_err(|e| e.to_string())?;
+                let mut slot = &mut tree;
+                for key in set.field.split('.') {
+                    slot = slot.get_mut(key).ok_or_else(|| {
+                        format!("set_config: no field `{}` in the config", set.field)
+                    })?;
+                }
+                *slot = set.value;
+                let config = EnvConfig::from_json(&tree.to_string())
+                    .map_err(|e| format!("set_config: {e}"))?;
+                hosted
+                    .batch
+                    .set_config(config)
+                    .map_err(|e| format!("set_config: {e}"))?;
+                json(header.batch, tree)
+            }
             Command::Render => {
                 #[derive(Deserialize)]
                 #[serde(deny_unknown_fields)]

@@ -302,6 +302,46 @@ fn a_client_steps_a_batch_bit_identically_to_an_in_process_one() {
     let (status, _, image) = c.call_raw(Command::Render as u32, batch, 0, &size);
     assert_eq!((status, image.len()), (0, 64 * 48 * 3));
 
+    // A config field set for future resets; fixed sections are refused.
+    let (status, _, tree) = c.call(
+        Command::SetConfig as u32,
+        batch,
+        json!({"field": "randomisation.hull_mass", "value": [0.9, 1.1]}),
+    );
+    assert_eq!(status, 0, "{tree}");
+    assert_eq!(tree["randomisation"]["hull_mass"], json!([0.9, 1.1]));
+    let (status, _, e) = c.call(
+        Command::SetConfig as u32,
+        batch,
+        json!({"field": "action_mode", "value": "setpoint"}),
+    );
+    assert!(
+        status == 1
+            && e["error"]
+                .as_str()
+                .unwrap()
+                .contains("`action_mode` cannot change"),
+        "{e}"
+    );
+    let (status, _, e) = c.call(
+        Command::SetConfig as u32,
+        batch,
+        json!({"field": "randomisation.hull_mass", "value": [1.5, 0.5]}),
+    );
+    assert!(
+        status == 1 && e["error"].as_str().unwrap().contains("hull_mass[0] = 1.5"),
+        "{e}"
+    );
+    let (status, _, e) = c.call(
+        Command::SetConfig as u32,
+        batch,
+        json!({"field": "randomisation.nonsense", "value": 1}),
+    );
+    assert!(
+        status == 1 && e["error"].as_str().unwrap().contains("no field"),
+        "{e}"
+    );
+
     // Bad input is refused with a message; nothing is lost.
     let (h, body) = stepper.step(&[0.0; 3], 9);
     assert_eq!(h.status, 1);

@@ -62,6 +62,10 @@ pub enum EnvError {
     Snapshot(#[from] SnapshotError),
     #[error("cannot render: {0}")]
     Render(String),
+    #[error(
+        "`{section}` cannot change once the env exists (it shapes the spaces, the physics or the controllers); create a new env"
+    )]
+    FixedSection { section: &'static str },
 }
 
 /// Options of one reset.
@@ -334,6 +338,29 @@ impl Env {
     /// Its config.
     pub fn config(&self) -> &EnvConfig {
         &self.config
+    }
+
+    /// Replaces the config's `scenario`, `randomisation`, `initial` and
+    /// `reward` sections. The first three take effect at the next reset, the
+    /// reward at the next step; the other sections must stay as they are
+    /// ([`EnvError::FixedSection`] names the first that differs). Snapshots
+    /// taken before are foreign afterwards, as their config differs.
+    pub fn set_config(&mut self, config: EnvConfig) -> Result<(), EnvError> {
+        config.validate()?;
+        let c = &self.config;
+        let fixed = [
+            ("vehicle", config.vehicle == c.vehicle),
+            ("action_mode", config.action_mode == c.action_mode),
+            ("control_period", config.control_period == c.control_period),
+            ("residual_scale", config.residual_scale == c.residual_scale),
+            ("observation", config.observation == c.observation),
+        ];
+        if let Some((section, _)) = fixed.iter().find(|(_, same)| !same) {
+            return Err(EnvError::FixedSection { section });
+        }
+        self.digest = snapshot::fnv1a(&serde_json::to_vec(&config).unwrap_or_default());
+        self.config = config;
+        Ok(())
     }
 
     /// The observation's feature table.
