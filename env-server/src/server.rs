@@ -24,6 +24,9 @@ use crate::protocol::{
     StepResponse,
 };
 
+/// Control replies that fit the control service's first segment (bytes).
+const CONTROL_REPLY_BYTES: usize = 256 * 1024;
+
 type ControlServer = Server<ipc::Service, [u8], ControlRequest, [u8], ControlResponse>;
 type StepServer = Server<ipc::Service, [f32], StepRequest, [u8], StepResponse>;
 
@@ -105,15 +108,22 @@ pub fn run(settings: Settings) -> anyhow::Result<()> {
         .response_user_header::<ControlResponse>()
         .max_clients(settings.max_clients)
         .max_servers(1)
-        .max_active_requests_per_client(2)
-        .max_response_buffer_size(2)
+        .max_active_requests_per_client(1)
+        .max_response_buffer_size(1)
+        .max_borrowed_responses_per_pending_response(1)
+        .max_loaned_requests(1)
         .create()
         .map_err(|e| {
             anyhow!("cannot serve {name:?} (is another server using that --name?): {e:?}")
         })?;
     let control_server = control
         .server_builder()
-        .initial_max_slice_len(4096)
+        // Replies up to 256 KiB (specs, resets of a few hundred envs,
+        // snapshots) fit without growing the segment; larger ones (renders,
+        // big resets) grow it. With one request in flight per client that is
+        // 16 clients × 2 × 3 chunks × 256 KiB = 24 MiB of shared memory.
+        .initial_max_slice_len(CONTROL_REPLY_BYTES)
+        .max_loaned_responses_per_request(1)
         .allocation_strategy(AllocationStrategy::PowerOfTwo)
         .create()
         .map_err(|e| anyhow!("cannot create the control server: {e:?}"))?;
@@ -209,19 +219,27 @@ impl State {
                     serde_json::to_vec(&json!({ "error": message }))?,
                 ),
             };
-            let mut response = request
+            // A reply that cannot go out (its client left, or shared memory
+            // ran out) is that client's loss, not the server's: log it and
+            // serve the others.
+            let sent = request
                 .loan_slice_uninit(bytes.len())
-                .map_err(|e| anyhow!("control loan: {e:?}"))?;
-            *response.user_header_mut() = ControlResponse {
-                version: PROTOCOL_VERSION,
-                status,
-                batch,
-            };
-            response
-                .write_from_slice(&bytes)
-                .send()
-                .map_err(|e| anyhow!("control send: {e:?}"))?;
-            answered = true;
+                .map_err(|e| format!("{e:?}"))
+                .and_then(|mut response| {
+                    *response.user_header_mut() = ControlResponse {
+                        version: PROTOCOL_VERSION,
+                        status,
+                        batch,
+                    };
+                    response
+                        .write_from_slice(&bytes)
+                        .send()
+                        .map_err(|e| format!("{e:?}"))
+                });
+            match sent {
+                Ok(()) => answered = true,
+                Err(e) => eprintln!("tensiongym-server: control reply not sent: {e}"),
+            }
         }
         for (&id, hosted) in &mut self.batches {
             while let Some(request) = hosted
@@ -234,20 +252,26 @@ impl State {
                     Ok((reply, body)) => (0, body, reply),
                     Err(message) => (1, message.into_bytes(), StepResponse::default()),
                 };
-                let mut response = request
-                    .loan_slice_uninit(body.len())
-                    .map_err(|e| anyhow!("step loan: {e:?}"))?;
-                *response.user_header_mut() = StepResponse {
+                let reply = StepResponse {
                     version: PROTOCOL_VERSION,
                     status,
                     seq: header.seq,
                     ..reply
                 };
-                response
-                    .write_from_slice(&body)
-                    .send()
-                    .map_err(|e| anyhow!("step send: {e:?}"))?;
-                answered = true;
+                let sent = request
+                    .loan_slice_uninit(body.len())
+                    .map_err(|e| format!("{e:?}"))
+                    .and_then(|mut response| {
+                        *response.user_header_mut() = reply;
+                        response
+                            .write_from_slice(&body)
+                            .send()
+                            .map_err(|e| format!("{e:?}"))
+                    });
+                match sent {
+                    Ok(()) => answered = true,
+                    Err(e) => eprintln!("tensiongym-server: batch {id}'s step reply not sent: {e}"),
+                }
             }
         }
         if answered {

@@ -19,12 +19,23 @@ use serde_json::{Value, json};
 
 struct Server(Child);
 
+/// Where server `name` writes its log, for the failure messages.
+fn log_path(name: &str) -> std::path::PathBuf {
+    std::env::temp_dir().join(format!("{name}.log"))
+}
+
+/// Server `name`'s log so far.
+fn server_log(name: &str) -> String {
+    std::fs::read_to_string(log_path(name)).unwrap_or_default()
+}
+
 impl Server {
     fn start(name: &str) -> Self {
+        let log = std::fs::File::create(log_path(name)).unwrap();
         Self(
             Process::new(env!("CARGO_BIN_EXE_tensiongym-server"))
                 .args(["--name", name])
-                .stderr(Stdio::null())
+                .stderr(Stdio::from(log))
                 .spawn()
                 .expect("server starts"),
         )
@@ -89,7 +100,7 @@ impl Connection {
         };
         let control = control
             .client_builder()
-            .initial_max_slice_len(4096)
+            .initial_max_slice_len(256 * 1024)
             .allocation_strategy(AllocationStrategy::PowerOfTwo)
             .create()
             .unwrap();
@@ -141,7 +152,11 @@ impl Connection {
                 let h = *response.user_header();
                 return (h.status, h.batch, response.payload().to_vec());
             }
-            assert!(Instant::now() < deadline, "no control response");
+            assert!(
+                Instant::now() < deadline,
+                "no control response to command {command}; server log:\n{}",
+                server_log(&self.name)
+            );
             self.listener
                 .timed_wait(|_| {}, Duration::from_millis(100))
                 .unwrap();
@@ -194,7 +209,11 @@ impl<'a> Stepper<'a> {
             if let Some(response) = pending.receive().unwrap() {
                 return (*response.user_header(), response.payload().to_vec());
             }
-            assert!(Instant::now() < deadline, "no step response");
+            assert!(
+                Instant::now() < deadline,
+                "no step response to {seq}; server log:\n{}",
+                server_log(&self.connection.name)
+            );
             self.connection
                 .listener
                 .timed_wait(|_| {}, Duration::from_millis(100))
