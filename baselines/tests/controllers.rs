@@ -5,7 +5,7 @@ use std::sync::Arc;
 use baselines::envelope_pid::{EnvelopePid, Preset};
 use baselines::road_wheel::{HuhEstimated, Link, Sensitivities};
 use env_core::VehicleParams;
-use env_core::control::{ControlContext, Locked, TensionerController};
+use env_core::control::{Locked, TensionerController};
 use env_core::scenario::ScenarioSpec;
 use env_core::vehicle::Vehicle;
 use env_core::vehicle::run::Run;
@@ -23,16 +23,6 @@ fn parked(vehicle: Vehicle) -> Run {
     Run::start(Arc::new(vehicle), spec.build().unwrap()).unwrap()
 }
 
-fn context(run: &Run) -> ControlContext<'_> {
-    let vehicle = run.sim().vehicle();
-    ControlContext {
-        vehicle,
-        state: run.sim().state(),
-        time: run.sim().time(),
-        step: vehicle.params().integration.step,
-    }
-}
-
 #[test]
 fn envelope_pid_drives_theta_to_a_constant_theta_ref() {
     // Ask for an envelope 1 cm longer than the design's: θref moves by about
@@ -46,7 +36,7 @@ fn envelope_pid_drives_theta_to_a_constant_theta_ref() {
     for step in 0..20_000 {
         run.step_with(&mut pid).unwrap();
         if step >= 15_000 && step % 500 == 0 {
-            let c = context(&run);
+            let c = run.context();
             let theta_ref = pid.theta_ref();
             refs.push(theta_ref[0]);
             for (s, side) in env_core::vehicle::SIDES.into_iter().enumerate() {
@@ -131,7 +121,7 @@ fn link_follows_its_function() {
     for step in 0..80_000 {
         run.step_with(&mut link).unwrap();
         if step > 20_000 && step % 100 == 0 {
-            let c = context(&run);
+            let c = run.context();
             for side in env_core::vehicle::SIDES {
                 let phi = c.arm_angle(side, 1).unwrap();
                 phi_max = phi_max.max(phi.abs());
@@ -163,7 +153,7 @@ fn huh_estimate_follows_the_tension_while_the_first_wheel_climbs() {
     let mut run = Run::new(VehicleParams::default(), &ScenarioSpec::obstacles()).unwrap();
     let mut samples = Vec::new();
     for step in 0..80_000 {
-        let _ = huh.valves(&context(&run));
+        let _ = huh.valves(&run.context());
         run.step_with(&mut Locked).unwrap();
         if step % 100 == 0 {
             let m = run.measure();

@@ -60,6 +60,17 @@ pub struct Args {
     params: Option<PathBuf>,
 }
 
+/// Checks `--length` (m) and `--duration` (s), shared by `bench` and `tune`.
+pub fn check_run_lengths(length: f64, duration: f64) -> anyhow::Result<()> {
+    if !(length > 0.0 && length <= 10_000.0) {
+        bail!("--length {length}: must be above 0 and at most 10000 m");
+    }
+    if !(duration > 0.0 && duration <= 3600.0) {
+        bail!("--duration {duration}: must be above 0 and at most 3600 s");
+    }
+    Ok(())
+}
+
 /// Parses `A..B` (inclusive) or `a,b,c`.
 pub fn parse_seeds(text: &str) -> anyhow::Result<Vec<u64>> {
     let bad =
@@ -97,18 +108,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .map(|s| s.parse().map_err(anyhow::Error::msg))
         .collect::<anyhow::Result<_>>()?;
     let seeds = parse_seeds(&args.seeds)?;
-    if !(args.length > 0.0 && args.length <= 10_000.0) {
-        bail!(
-            "--length {}: must be above 0 and at most 10000 m",
-            args.length
-        );
-    }
-    if !(args.duration > 0.0 && args.duration <= 3600.0) {
-        bail!(
-            "--duration {}: must be above 0 and at most 3600 s",
-            args.duration
-        );
-    }
+    check_run_lengths(args.length, args.duration)?;
     // Fail on an unwritable directory now, not after the runs.
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create --out {}", args.out.display()))?;

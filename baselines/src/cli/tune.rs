@@ -40,18 +40,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if args.generations == 0 || args.generations > 1000 {
         bail!("--generations {}: must be 1 … 1000", args.generations);
     }
-    if !(args.length > 0.0 && args.length <= 10_000.0) {
-        bail!(
-            "--length {}: must be above 0 and at most 10000 m",
-            args.length
-        );
-    }
-    if !(args.duration > 0.0 && args.duration <= 3600.0) {
-        bail!(
-            "--duration {}: must be above 0 and at most 3600 s",
-            args.duration
-        );
-    }
+    super::bench::check_run_lengths(args.length, args.duration)?;
     // Check the file can be written without wiping what is there (it may
     // be the committed record) before a search of minutes.
     std::fs::OpenOptions::new()

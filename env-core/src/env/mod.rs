@@ -437,7 +437,7 @@ impl Env {
         let run = Run::from_state(vehicle, scenario, y)?;
         let mut controller = self.controller()?;
         if let Some(c) = controller.as_mut() {
-            c.reset(&context(&run));
+            c.reset(&run.context());
         }
         self.rng = rng;
         self.noise_rng = noise_rng;
@@ -783,14 +783,4 @@ fn normal_pair(rng: &mut ChaCha8Rng) -> [f64; 2] {
     let (u1, u2) = (1.0 - rng.random::<f64>(), rng.random::<f64>());
     let radius = (-2.0 * u1.ln()).sqrt();
     [radius * (TAU * u2).cos(), radius * (TAU * u2).sin()]
-}
-
-fn context(run: &Run) -> ControlContext<'_> {
-    let vehicle = run.sim().vehicle();
-    ControlContext {
-        vehicle,
-        state: run.sim().state(),
-        time: run.sim().time(),
-        step: vehicle.params().integration.step,
-    }
 }

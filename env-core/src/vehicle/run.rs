@@ -157,15 +157,19 @@ impl Run {
     /// One physics step with the valves that `controller` sets from the
     /// state now.
     pub fn step_with(&mut self, controller: &mut dyn TensionerController) -> Result<(), SimError> {
-        let vehicle = self.sim.vehicle().clone();
-        let context = ControlContext {
-            vehicle: &vehicle,
+        self.valve = controller.valves(&self.context());
+        self.step()
+    }
+
+    /// What a physics-rate controller sees of the run now.
+    pub fn context(&self) -> ControlContext<'_> {
+        let vehicle = self.sim.vehicle();
+        ControlContext {
+            vehicle,
             state: self.sim.state(),
             time: self.sim.time(),
             step: vehicle.params().integration.step,
-        };
-        self.valve = controller.valves(&context);
-        self.step()
+        }
     }
 
     /// Draws both track systems now (see [`crate::render`]), titled with
