@@ -294,11 +294,9 @@ impl Batch {
         results.into_iter().collect()
     }
 
-    /// Steps every env with its action pair from `actions` (num_envs × 2,
-    /// env-major) and writes the buffers, autoresetting as the mode says.
-    /// Actions are checked before any env steps, so a bad one changes
-    /// nothing.
-    pub fn step(&mut self, actions: &[f32]) -> Result<(), BatchError> {
+    /// Whether `step(actions)` would be accepted: the length, finiteness
+    /// and every env's readiness, checked without stepping.
+    pub fn check_actions(&self, actions: &[f32]) -> Result<(), BatchError> {
         let n = self.slots.len();
         if actions.len() != n * ACTION_LEN {
             return Err(BatchError::ActionLength {
@@ -322,6 +320,16 @@ impl Batch {
         {
             return Err(BatchError::NeedsReset(i));
         }
+        Ok(())
+    }
+
+    /// Steps every env with its action pair from `actions` (num_envs × 2,
+    /// env-major) and writes the buffers, autoresetting as the mode says.
+    /// Actions are checked before any env steps, so a bad one changes
+    /// nothing.
+    pub fn step(&mut self, actions: &[f32]) -> Result<(), BatchError> {
+        self.check_actions(actions)?;
+        let n = self.slots.len();
         let len = self.observation_len;
         let metrics_len = self.buffers.episode_metrics.len() / n;
         let mode = self.autoreset;

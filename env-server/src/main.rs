@@ -20,6 +20,16 @@ struct Args {
     /// Clients each service admits.
     #[arg(long, default_value_t = 16)]
     max_clients: usize,
+    /// Busy-poll for the next request this many microseconds after
+    /// answering one, before blocking (lower latency, one core kept busy
+    /// while clients step).
+    #[arg(long, default_value_t = 0)]
+    spin_us: u64,
+    /// Answer steps without stepping the physics (actions are still
+    /// checked; replies repeat the last reset's values): for measuring the
+    /// transport's own overhead. Not for training.
+    #[arg(long)]
+    transport_only: bool,
     /// Print the wire headers' type names, sizes and offsets as JSON and exit.
     #[arg(long)]
     describe_protocol: bool,
@@ -35,6 +45,8 @@ fn main() -> ExitCode {
         name: args.name,
         max_envs: args.max_envs,
         max_clients: args.max_clients,
+        spin: std::time::Duration::from_micros(args.spin_us),
+        transport_only: args.transport_only,
     };
     match server::run(settings) {
         Ok(()) => ExitCode::SUCCESS,

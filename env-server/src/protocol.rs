@@ -28,8 +28,9 @@ pub enum Command {
     /// Body `{"config": EnvConfig JSON, "num_envs", "threads", "autoreset"}`;
     /// reply the batch's description (see [`Command::Describe`]).
     Create = 2,
-    /// Body `{"seed"?, "options"?, "mask"?}`; reply `{}` (the observations
-    /// are read with the next step's layout, or by `describe`).
+    /// Body `{"seed"?, "options"?, "mask"?}`; reply `{"observations",
+    /// "infos"}`, flat arrays of every env's rows (observations as the
+    /// exact f64 values of the f32s; non-finite infos as `null`).
     Reset = 3,
     /// Body `{}`; frees the batch.
     Close = 4,
@@ -163,16 +164,15 @@ pub struct StepResponse {
     pub offsets: [u64; SECTIONS],
 }
 
-/// The body layout for a batch's sizes: each section's byte offset, and
-/// the total length.
-pub fn layout(
+/// Each section's length in bytes, for a batch's sizes.
+pub fn section_sizes(
     num_envs: usize,
     observation_len: usize,
     info_len: usize,
     metrics_len: usize,
-) -> ([u64; SECTIONS], usize) {
+) -> [usize; SECTIONS] {
     let n = num_envs;
-    let sizes = [
+    [
         4 * n * observation_len,
         8 * n,
         n,
@@ -183,7 +183,18 @@ pub fn layout(
         n,
         8 * n * metrics_len,
         n,
-    ];
+    ]
+}
+
+/// The body layout for a batch's sizes: each section's byte offset, and
+/// the total length.
+pub fn layout(
+    num_envs: usize,
+    observation_len: usize,
+    info_len: usize,
+    metrics_len: usize,
+) -> ([u64; SECTIONS], usize) {
+    let sizes = section_sizes(num_envs, observation_len, info_len, metrics_len);
     let mut offsets = [0u64; SECTIONS];
     let mut at = 0usize;
     for (offset, size) in offsets.iter_mut().zip(sizes) {
@@ -191,6 +202,18 @@ pub fn layout(
         at = (at + size).div_ceil(8) * 8;
     }
     (offsets, at)
+}
+
+/// Section `i` of a step reply's `body`, as bytes (padding excluded).
+pub fn section<'b>(header: &StepResponse, body: &'b [u8], i: usize) -> &'b [u8] {
+    let sizes = section_sizes(
+        header.num_envs as usize,
+        header.observation_len as usize,
+        header.info_len as usize,
+        header.metrics_len as usize,
+    );
+    let start = header.offsets[i] as usize;
+    &body[start..start + sizes[i]]
 }
 
 /// `P/control`.

@@ -4,7 +4,7 @@
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use anyhow::{Context, anyhow};
 use baselines::factory::Controllers;
@@ -20,8 +20,7 @@ use serde::Deserialize;
 use serde_json::{Value, json};
 
 use crate::protocol::{
-    self, Command, ControlRequest, ControlResponse, PROTOCOL_VERSION, SECTIONS, StepRequest,
-    StepResponse,
+    self, Command, ControlRequest, ControlResponse, PROTOCOL_VERSION, StepRequest, StepResponse,
 };
 
 /// Control replies that fit the control service's first segment (bytes).
@@ -39,7 +38,17 @@ pub struct Settings {
     pub max_envs: usize,
     /// Clients the services admit.
     pub max_clients: usize,
+    /// How long to busy-poll for the next request after answering one
+    /// before blocking on the request event (0: block at once).
+    pub spin: Duration,
+    /// Answer step requests without stepping the envs (actions are still
+    /// checked; the sections repeat the last reset's): for measuring the
+    /// transport's overhead alone.
+    pub transport_only: bool,
 }
+
+/// How often dead clients are looked for and their batches freed.
+const HOUSEKEEPING: Duration = Duration::from_secs(1);
 
 /// A hosted batch and its step service.
 struct Hosted {
@@ -48,6 +57,8 @@ struct Hosted {
     /// The control client that created it: when that client is gone (closed,
     /// or its process died and iceoryx2 cleaned up after it), so is the batch.
     owner: UniqueClientId,
+    /// The step reply body, reused from step to step.
+    body: Vec<u8>,
 }
 
 /// The body of a create request.
@@ -152,7 +163,7 @@ pub fn run(settings: Settings) -> anyhow::Result<()> {
         .attach_notification(&listener)
         .map_err(|e| anyhow!("cannot wait for requests: {e:?}"))?;
     let tick = waitset
-        .attach_interval(Duration::from_secs(1))
+        .attach_interval(HOUSEKEEPING)
         .map_err(|e| anyhow!("cannot attach the housekeeping tick: {e:?}"))?;
     eprintln!("tensiongym-server: serving {name:?} (protocol {PROTOCOL_VERSION})");
     let mut state = State {
@@ -161,23 +172,46 @@ pub fn run(settings: Settings) -> anyhow::Result<()> {
         next_id: 1,
     };
     let mut failure = None;
+    let mut housekept = Instant::now();
+    let housekeep = |state: &mut State| {
+        node.try_cleanup_dead_nodes();
+        let mut live = Vec::new();
+        control.dynamic_config().list_clients(|client| {
+            live.push(client.client_id);
+            CallbackProgression::Continue
+        });
+        state.free_orphans(&live);
+    };
     let result = waitset.wait_and_process(|id| {
         if id.has_event_from(&request_guard) {
             // Drain the notifications, or the wait set wakes at once again.
             let _ = listener.try_wait(|_| {});
-            if let Err(e) = state.serve(&node, &control_server, &notifier) {
-                failure = Some(e);
-                return CallbackProgression::Stop;
+            let spin = state.settings.spin;
+            let mut answered = Instant::now();
+            loop {
+                match state.serve(&node, &control_server, &notifier) {
+                    Ok(true) => answered = Instant::now(),
+                    Ok(false) if answered.elapsed() >= spin => break,
+                    Ok(false) => std::hint::spin_loop(),
+                    Err(e) => {
+                        failure = Some(e);
+                        return CallbackProgression::Stop;
+                    }
+                }
+                // A client stepping without pause keeps the spin going: look
+                // after the others meanwhile.
+                if housekept.elapsed() >= HOUSEKEEPING {
+                    housekeep(&mut state);
+                    housekept = Instant::now();
+                }
+            }
+            if !spin.is_zero() {
+                let _ = listener.try_wait(|_| {});
             }
         }
         if id.has_event_from(&tick) {
-            node.try_cleanup_dead_nodes();
-            let mut live = Vec::new();
-            control.dynamic_config().list_clients(|client| {
-                live.push(client.client_id);
-                CallbackProgression::Continue
-            });
-            state.free_orphans(&live);
+            housekeep(&mut state);
+            housekept = Instant::now();
         }
         CallbackProgression::Continue
     });
@@ -195,13 +229,14 @@ pub fn run(settings: Settings) -> anyhow::Result<()> {
 }
 
 impl State {
-    /// Answers every pending control and step request.
+    /// Answers every pending control and step request; whether there was
+    /// any.
     fn serve(
         &mut self,
         node: &Node<ipc::Service>,
         control: &ControlServer,
         notifier: &Notifier<ipc::Service>,
-    ) -> anyhow::Result<()> {
+    ) -> anyhow::Result<bool> {
         let mut answered = false;
         while let Some(request) = control
             .receive()
@@ -241,6 +276,7 @@ impl State {
                 Err(e) => eprintln!("tensiongym-server: control reply not sent: {e}"),
             }
         }
+        let transport_only = self.settings.transport_only;
         for (&id, hosted) in &mut self.batches {
             while let Some(request) = hosted
                 .server
@@ -248,23 +284,28 @@ impl State {
                 .map_err(|e| anyhow!("step receive: {e:?}"))?
             {
                 let header = *request.user_header();
-                let (status, body, reply) = match step(id, hosted, header, request.payload()) {
-                    Ok((reply, body)) => (0, body, reply),
-                    Err(message) => (1, message.into_bytes(), StepResponse::default()),
-                };
+                let (status, reply) =
+                    match step(id, hosted, header, request.payload(), transport_only) {
+                        Ok(reply) => (0, reply),
+                        Err(message) => {
+                            hosted.body = message.into_bytes();
+                            (1, StepResponse::default())
+                        }
+                    };
                 let reply = StepResponse {
                     version: PROTOCOL_VERSION,
                     status,
                     seq: header.seq,
                     ..reply
                 };
+                let body = &hosted.body;
                 let sent = request
                     .loan_slice_uninit(body.len())
                     .map_err(|e| format!("{e:?}"))
                     .and_then(|mut response| {
                         *response.user_header_mut() = reply;
                         response
-                            .write_from_slice(&body)
+                            .write_from_slice(body)
                             .send()
                             .map_err(|e| format!("{e:?}"))
                     });
@@ -277,7 +318,7 @@ impl State {
         if answered {
             notifier.notify().map_err(|e| anyhow!("notify: {e:?}"))?;
         }
-        Ok(())
+        Ok(answered)
     }
 
     /// One control request: the batch it concerns and the reply body, or
@@ -341,13 +382,14 @@ impl State {
                     .step_server(node, id, &batch)
                     .map_err(|e| format!("create: {e}"))?;
                 self.next_id += 1;
-                let description = describe(&batch);
+                let description = describe(id, &batch);
                 self.batches.insert(
                     id,
                     Hosted {
                         batch,
                         server,
                         owner: origin,
+                        body: Vec::new(),
                     },
                 );
                 json(id, description)
@@ -365,9 +407,11 @@ impl State {
                     )
                     .map_err(|e| format!("reset: {e}"))?;
                 let b = hosted.batch.buffers();
+                // f64 values of the f32s, so that any JSON reader gets them exactly.
+                let observations: Vec<f64> = b.observations.iter().map(|&x| f64::from(x)).collect();
                 json(
                     header.batch,
-                    json!({ "observations": b.observations, "infos": b.infos }),
+                    json!({ "observations": observations, "infos": b.infos }),
                 )
             }
             Command::Close => {
@@ -378,7 +422,7 @@ impl State {
             }
             Command::Describe => {
                 let hosted = self.hosted(header.batch)?;
-                json(header.batch, describe(&hosted.batch))
+                json(header.batch, describe(header.batch, &hosted.batch))
             }
             Command::Snapshot => {
                 let env = self.env(header)?;
@@ -502,14 +546,16 @@ impl State {
     }
 }
 
-/// Steps `hosted` with `actions`: the response header and body, or the
-/// message of a refusal (nothing stepped).
+/// Steps `hosted` with `actions` (or only checks them, `transport_only`)
+/// and writes the reply body into `hosted.body`: the response header, or
+/// the message of a refusal (nothing stepped).
 fn step(
     id: u64,
     hosted: &mut Hosted,
     header: StepRequest,
     actions: &[f32],
-) -> Result<(StepResponse, Vec<u8>), String> {
+    transport_only: bool,
+) -> Result<StepResponse, String> {
     if header.version != PROTOCOL_VERSION {
         return Err(format!(
             "protocol version {} is not this server's {PROTOCOL_VERSION}",
@@ -522,7 +568,12 @@ fn step(
             header.batch
         ));
     }
-    hosted.batch.step(actions).map_err(|e| e.to_string())?;
+    if transport_only {
+        hosted.batch.check_actions(actions)
+    } else {
+        hosted.batch.step(actions)
+    }
+    .map_err(|e| e.to_string())?;
     let batch = &hosted.batch;
     let b = batch.buffers();
     let metrics_len = metric_names().len();
@@ -532,45 +583,39 @@ fn step(
         INFO_LEN,
         metrics_len,
     );
-    let mut body = vec![0u8; total];
-    let sections: [Vec<u8>; SECTIONS] = [
-        b.observations
-            .iter()
-            .flat_map(|x| x.to_le_bytes())
-            .collect(),
-        b.rewards.iter().flat_map(|x| x.to_le_bytes()).collect(),
-        b.terminated.clone(),
-        b.truncated.clone(),
-        b.infos.iter().flat_map(|x| x.to_le_bytes()).collect(),
-        b.final_observations
-            .iter()
-            .flat_map(|x| x.to_le_bytes())
-            .collect(),
-        b.final_infos.iter().flat_map(|x| x.to_le_bytes()).collect(),
-        b.final_mask.clone(),
-        b.episode_metrics
-            .iter()
-            .flat_map(|x| x.to_le_bytes())
-            .collect(),
-        b.metrics_mask.clone(),
-    ];
-    for (offset, section) in offsets.iter().zip(&sections) {
-        let at = *offset as usize;
-        body[at..at + section.len()].copy_from_slice(section);
-    }
-    let reply = StepResponse {
+    let body = &mut hosted.body;
+    body.clear();
+    body.resize(total, 0);
+    let mut at = offsets.iter().map(|&o| o as usize);
+    let mut put = |bytes: &mut dyn Iterator<Item = u8>| {
+        let start = at.next().expect("one offset per section");
+        for (dst, byte) in body[start..].iter_mut().zip(bytes) {
+            *dst = byte;
+        }
+    };
+    // In SECTION_LAYOUT's order.
+    put(&mut b.observations.iter().flat_map(|x| x.to_le_bytes()));
+    put(&mut b.rewards.iter().flat_map(|x| x.to_le_bytes()));
+    put(&mut b.terminated.iter().copied());
+    put(&mut b.truncated.iter().copied());
+    put(&mut b.infos.iter().flat_map(|x| x.to_le_bytes()));
+    put(&mut b.final_observations.iter().flat_map(|x| x.to_le_bytes()));
+    put(&mut b.final_infos.iter().flat_map(|x| x.to_le_bytes()));
+    put(&mut b.final_mask.iter().copied());
+    put(&mut b.episode_metrics.iter().flat_map(|x| x.to_le_bytes()));
+    put(&mut b.metrics_mask.iter().copied());
+    Ok(StepResponse {
         num_envs: batch.num_envs() as u32,
         observation_len: batch.observation_len() as u32,
         info_len: INFO_LEN as u32,
         metrics_len: metrics_len as u32,
         offsets,
         ..StepResponse::default()
-    };
-    Ok((reply, body))
+    })
 }
 
 /// What a client needs to build its spaces and read the step sections.
-fn describe(batch: &Batch) -> Value {
+fn describe(id: u64, batch: &Batch) -> Value {
     // A batch has at least one env (Batch::new refuses zero).
     let Some(env) = batch.env(0) else {
         return json!({});
@@ -581,6 +626,7 @@ fn describe(batch: &Batch) -> Value {
         .map(|f| json!({"name": f.name, "unit": f.unit, "offset": f.offset, "scale": f.scale, "description": f.description}))
         .collect();
     json!({
+        "batch": id,
         "num_envs": batch.num_envs(),
         "autoreset": batch.autoreset(),
         "observation": {

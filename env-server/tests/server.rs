@@ -8,13 +8,8 @@ use std::time::{Duration, Instant};
 use env_core::batch::{AutoresetMode, Batch};
 use env_core::control::NoControllers;
 use env_core::env::{EnvConfig, ResetOptions};
-use env_server::protocol::{
-    self, Command, ControlRequest, ControlResponse, PROTOCOL_VERSION, StepRequest, StepResponse,
-};
-use iceoryx2::port::client::Client;
-use iceoryx2::port::listener::Listener;
-use iceoryx2::port::notifier::Notifier;
-use iceoryx2::prelude::*;
+use env_server::client::{ClientError, Connection};
+use env_server::protocol::{Command, section};
 use serde_json::{Value, json};
 
 struct Server(Child);
@@ -31,10 +26,15 @@ fn server_log(name: &str) -> String {
 
 impl Server {
     fn start(name: &str) -> Self {
+        Self::start_with(name, &[])
+    }
+
+    fn start_with(name: &str, args: &[&str]) -> Self {
         let log = std::fs::File::create(log_path(name)).unwrap();
         Self(
             Process::new(env!("CARGO_BIN_EXE_tensiongym-server"))
                 .args(["--name", name])
+                .args(args)
                 .stderr(Stdio::from(log))
                 .spawn()
                 .expect("server starts"),
@@ -65,160 +65,26 @@ impl Drop for Server {
     }
 }
 
-struct Connection {
-    node: Node<ipc::Service>,
-    control: Client<ipc::Service, [u8], ControlRequest, [u8], ControlResponse>,
-    notifier: Notifier<ipc::Service>,
-    listener: Listener<ipc::Service>,
-    name: String,
+/// Connects to server `name`, with the server's log in the panic message.
+fn connect(name: &str) -> Connection {
+    Connection::open(name, Duration::from_secs(20))
+        .unwrap_or_else(|e| panic!("{e}; server log:\n{}", server_log(name)))
 }
 
-fn service(name: String) -> ServiceName {
-    ServiceName::new(&name).unwrap()
+/// A control call: (status, batch, reply JSON).
+fn call(c: &Connection, command: u32, batch: u64, body: Value) -> (u32, u64, Value) {
+    let bytes = serde_json::to_vec(&body).unwrap();
+    let (status, batch, reply) = c
+        .call_raw(command, batch, 0, &bytes)
+        .unwrap_or_else(|e| panic!("{e}; server log:\n{}", server_log(c.name())));
+    (status, batch, serde_json::from_slice(&reply).unwrap())
 }
 
-impl Connection {
-    /// Opens the server's services, waiting up to 20 s for it to start.
-    fn open(name: &str) -> Self {
-        set_log_level_from_env_or(LogLevel::Error);
-        let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
-        let deadline = Instant::now() + Duration::from_secs(20);
-        let control = loop {
-            let opened = node
-                .service_builder(&service(protocol::control_service(name)))
-                .request_response::<[u8], [u8]>()
-                .request_user_header::<ControlRequest>()
-                .response_user_header::<ControlResponse>()
-                .open();
-            match opened {
-                Ok(s) => break s,
-                Err(e) => {
-                    assert!(Instant::now() < deadline, "no server: {e:?}");
-                    std::thread::sleep(Duration::from_millis(50));
-                }
-            }
-        };
-        let control = control
-            .client_builder()
-            .initial_max_slice_len(256 * 1024)
-            .allocation_strategy(AllocationStrategy::PowerOfTwo)
-            .create()
-            .unwrap();
-        let event = |n: String| {
-            node.service_builder(&service(n))
-                .event()
-                .open_or_create()
-                .unwrap()
-        };
-        let notifier = event(protocol::request_event(name))
-            .notifier_builder()
-            .create()
-            .unwrap();
-        let listener = event(protocol::response_event(name))
-            .listener_builder()
-            .create()
-            .unwrap();
-        Self {
-            node,
-            control,
-            notifier,
-            listener,
-            name: name.into(),
-        }
-    }
-
-    /// A control call: (status, batch, reply).
-    fn call(&self, command: u32, batch: u64, body: Value) -> (u32, u64, Value) {
-        let bytes = serde_json::to_vec(&body).unwrap();
-        let (status, batch, reply) = self.call_raw(command, batch, 0, &bytes);
-        (status, batch, serde_json::from_slice(&reply).unwrap())
-    }
-
-    /// A control call with raw bytes both ways, on env `env`.
-    fn call_raw(&self, command: u32, batch: u64, env: u32, bytes: &[u8]) -> (u32, u64, Vec<u8>) {
-        let mut request = self.control.loan_slice_uninit(bytes.len()).unwrap();
-        *request.user_header_mut() = ControlRequest {
-            version: PROTOCOL_VERSION,
-            command,
-            batch,
-            env,
-            reserved: 0,
-        };
-        let pending = request.write_from_slice(bytes).send().unwrap();
-        self.notifier.notify().unwrap();
-        let deadline = Instant::now() + Duration::from_secs(60);
-        loop {
-            if let Some(response) = pending.receive().unwrap() {
-                let h = *response.user_header();
-                return (h.status, h.batch, response.payload().to_vec());
-            }
-            assert!(
-                Instant::now() < deadline,
-                "no control response to command {command}; server log:\n{}",
-                server_log(&self.name)
-            );
-            self.listener
-                .timed_wait(|_| {}, Duration::from_millis(100))
-                .unwrap();
-        }
-    }
-}
-
-/// A batch's step client.
-struct Stepper<'a> {
-    connection: &'a Connection,
-    client: Client<ipc::Service, [f32], StepRequest, [u8], StepResponse>,
-    batch: u64,
-}
-
-impl<'a> Stepper<'a> {
-    fn open(connection: &'a Connection, batch: u64) -> Self {
-        let client = connection
-            .node
-            .service_builder(&service(protocol::step_service(&connection.name, batch)))
-            .request_response::<[f32], [u8]>()
-            .request_user_header::<StepRequest>()
-            .response_user_header::<StepResponse>()
-            .open()
-            .unwrap()
-            .client_builder()
-            .initial_max_slice_len(64)
-            .allocation_strategy(AllocationStrategy::PowerOfTwo)
-            .create()
-            .unwrap();
-        Self {
-            connection,
-            client,
-            batch,
-        }
-    }
-
-    /// Steps; the response header and body.
-    fn step(&self, actions: &[f32], seq: u64) -> (StepResponse, Vec<u8>) {
-        let mut request = self.client.loan_slice_uninit(actions.len()).unwrap();
-        *request.user_header_mut() = StepRequest {
-            version: PROTOCOL_VERSION,
-            reserved: 0,
-            batch: self.batch,
-            seq,
-        };
-        let pending = request.write_from_slice(actions).send().unwrap();
-        self.connection.notifier.notify().unwrap();
-        let deadline = Instant::now() + Duration::from_secs(60);
-        loop {
-            if let Some(response) = pending.receive().unwrap() {
-                return (*response.user_header(), response.payload().to_vec());
-            }
-            assert!(
-                Instant::now() < deadline,
-                "no step response to {seq}; server log:\n{}",
-                server_log(&self.connection.name)
-            );
-            self.connection
-                .listener
-                .timed_wait(|_| {}, Duration::from_millis(100))
-                .unwrap();
-        }
+/// The message of a refusal.
+fn refusal<T: std::fmt::Debug>(result: Result<T, ClientError>) -> String {
+    match result {
+        Err(ClientError::Refused(message)) => message,
+        other => panic!("expected a refusal, got {other:?}"),
     }
 }
 
@@ -247,11 +113,17 @@ fn config() -> Value {
 fn a_client_steps_a_batch_bit_identically_to_an_in_process_one() {
     let name = format!("tensiongym-test-{}-a", std::process::id());
     let server = Server::start(&name);
-    let c = Connection::open(&name);
-    let (status, _, hello) = c.call(Command::Handshake as u32, 0, json!({}));
+    let c = connect(&name);
+    let (status, _, hello) = call(&c, Command::Handshake as u32, 0, json!({}));
     assert_eq!((status, hello["protocol_version"].as_u64()), (0, Some(1)));
+    let (status, _, e) = c
+        .call_versioned(7, Command::Handshake as u32, 0, 0, &[])
+        .unwrap();
+    assert_eq!(status, 1);
+    assert!(String::from_utf8_lossy(&e).contains("protocol version 7 is not this server's 1"));
 
-    let (status, batch, spec) = c.call(
+    let (status, batch, spec) = call(
+        &c,
         Command::Create as u32,
         0,
         json!({"config": config(), "num_envs": 2, "threads": 1, "autoreset": "same_step"}),
@@ -272,119 +144,135 @@ fn a_client_steps_a_batch_bit_identically_to_an_in_process_one() {
     local
         .reset(Some(9), &ResetOptions::default(), None)
         .unwrap();
-    let (status, _, reset) = c.call(Command::Reset as u32, batch, json!({"seed": 9}));
+    let (status, _, reset) = call(&c, Command::Reset as u32, batch, json!({"seed": 9}));
     assert_eq!(status, 0, "{reset}");
-    let remote: Vec<f32> = serde_json::from_value(reset["observations"].clone()).unwrap();
-    assert_eq!(remote, local.buffers().observations);
+    let remote: Vec<f64> = serde_json::from_value(reset["observations"].clone()).unwrap();
+    assert!(
+        remote
+            .iter()
+            .zip(&local.buffers().observations)
+            .all(|(&x, y)| (x as f32).to_bits() == y.to_bits() && x == f64::from(*y))
+    );
 
-    let stepper = Stepper::open(&c, batch);
-    for k in 0..4u64 {
+    let mut stepper = c.stepper(batch).unwrap();
+    for _ in 0..4 {
         let actions = [0.1, -0.2, 0.3, 0.4];
-        let (h, body) = stepper.step(&actions, k);
+        let (h, body) = stepper.step(&actions).unwrap();
         local.step(&actions).unwrap();
-        assert_eq!((h.status, h.seq, h.num_envs as usize), (0, k, 2));
+        assert_eq!((h.status, h.num_envs as usize), (0, 2));
         assert_eq!(h.observation_len as usize, n_obs);
-        let section =
-            |i: usize, len: usize| &body[h.offsets[i] as usize..h.offsets[i] as usize + len];
         let b = local.buffers();
-        let obs = f32s(section(0, 4 * 2 * n_obs));
+        let obs = f32s(section(&h, &body, 0));
+        assert_eq!(obs.len(), 2 * n_obs);
         assert!(
             obs.iter()
                 .zip(&b.observations)
                 .all(|(x, y)| x.to_bits() == y.to_bits())
         );
-        assert_eq!(f64s(section(1, 16)), b.rewards);
-        assert_eq!(section(3, 2), &b.truncated[..]);
-        assert_eq!(section(7, 2), &b.final_mask[..]);
+        assert_eq!(f64s(section(&h, &body, 1)), b.rewards);
+        assert_eq!(section(&h, &body, 3), &b.truncated[..]);
+        let infos = f64s(section(&h, &body, 4));
+        assert!(
+            infos
+                .iter()
+                .zip(&b.infos)
+                .all(|(x, y)| x.to_bits() == y.to_bits())
+        );
+        assert_eq!(section(&h, &body, 7), &b.final_mask[..]);
     }
 
     // A snapshot of env 1 restored later continues bit-identically.
-    let (status, _, snapshot) = c.call_raw(Command::Snapshot as u32, batch, 1, &[]);
-    assert_eq!(status, 0);
-    let (_, after) = stepper.step(&[0.1, 0.1, 0.2, 0.2], 10);
-    stepper.step(&[0.5, 0.5, 0.5, 0.5], 11);
-    let (status, _, _) = c.call_raw(Command::Restore as u32, batch, 1, &snapshot);
-    assert_eq!(status, 0);
-    let (h, again) = stepper.step(&[0.1, 0.1, 0.2, 0.2], 12);
-    let env1 = |body: &[u8]| {
-        let at = h.offsets[0] as usize + 4 * n_obs;
-        body[at..at + 4 * n_obs].to_vec()
-    };
+    // The in-process batch does the same.
+    let (_, snapshot) = c.call_bytes(Command::Snapshot, batch, 1, &[]).unwrap();
+    let local_snapshot = local.env(1).unwrap().snapshot().unwrap();
+    let (h, after) = stepper.step(&[0.1, 0.1, 0.2, 0.2]).unwrap();
+    stepper.step(&[0.5, 0.5, 0.5, 0.5]).unwrap();
+    c.call_bytes(Command::Restore, batch, 1, &snapshot).unwrap();
+    let (_, again) = stepper.step(&[0.1, 0.1, 0.2, 0.2]).unwrap();
+    local.step(&[0.1, 0.1, 0.2, 0.2]).unwrap();
+    local.step(&[0.5, 0.5, 0.5, 0.5]).unwrap();
+    local.env_mut(1).unwrap().restore(&local_snapshot).unwrap();
+    local.step(&[0.1, 0.1, 0.2, 0.2]).unwrap();
+    assert_eq!(
+        section(&h, &again, 0),
+        f32_bytes(&local.buffers().observations)
+    );
+    let env1 = |body: &[u8]| section(&h, body, 0)[4 * n_obs..].to_vec();
     assert_eq!(env1(&after), env1(&again));
-    let (status, _, e) = c.call_raw(Command::Restore as u32, batch, 1, b"garbage");
-    assert_eq!(status, 1);
-    assert!(String::from_utf8_lossy(&e).contains("not an env snapshot"));
-    let (status, _, e) = c.call_raw(Command::Snapshot as u32, batch, 5, &[]);
-    assert_eq!(status, 1);
-    assert!(String::from_utf8_lossy(&e).contains("env 5 is not in the batch of 2"));
+    let e = refusal(c.call_bytes(Command::Restore, batch, 1, b"garbage"));
+    assert!(e.contains("not an env snapshot"), "{e}");
+    let e = refusal(c.call_bytes(Command::Snapshot, batch, 5, &[]));
+    assert!(e.contains("env 5 is not in the batch of 2"), "{e}");
     let size = serde_json::to_vec(&json!({"width": 64, "height": 48})).unwrap();
-    let (status, _, image) = c.call_raw(Command::Render as u32, batch, 0, &size);
-    assert_eq!((status, image.len()), (0, 64 * 48 * 3));
+    let (_, image) = c.call_bytes(Command::Render, batch, 0, &size).unwrap();
+    assert_eq!(image.len(), 64 * 48 * 3);
 
     // A config field set for future resets; fixed sections are refused.
-    let (status, _, tree) = c.call(
-        Command::SetConfig as u32,
-        batch,
-        json!({"field": "randomisation.hull_mass", "value": [0.9, 1.1]}),
-    );
-    assert_eq!(status, 0, "{tree}");
+    let tree = c
+        .call(
+            Command::SetConfig,
+            batch,
+            &json!({"field": "randomisation.hull_mass", "value": [0.9, 1.1]}),
+        )
+        .unwrap();
     assert_eq!(tree["randomisation"]["hull_mass"], json!([0.9, 1.1]));
-    let (status, _, e) = c.call(
-        Command::SetConfig as u32,
-        batch,
-        json!({"field": "action_mode", "value": "setpoint"}),
-    );
-    assert!(
-        status == 1
-            && e["error"]
-                .as_str()
-                .unwrap()
-                .contains("`action_mode` cannot change"),
-        "{e}"
-    );
-    let (status, _, e) = c.call(
-        Command::SetConfig as u32,
-        batch,
-        json!({"field": "randomisation.hull_mass", "value": [1.5, 0.5]}),
-    );
-    assert!(
-        status == 1 && e["error"].as_str().unwrap().contains("hull_mass[0] = 1.5"),
-        "{e}"
-    );
-    let (status, _, e) = c.call(
-        Command::SetConfig as u32,
-        batch,
-        json!({"field": "randomisation.nonsense", "value": 1}),
-    );
-    assert!(
-        status == 1 && e["error"].as_str().unwrap().contains("no field"),
-        "{e}"
-    );
+    let mut changed = local.env(0).unwrap().config().clone();
+    changed.randomisation.hull_mass = [0.9, 1.1];
+    local.set_config(changed).unwrap();
+    for (field, value, message) in [
+        (
+            "action_mode",
+            json!("setpoint"),
+            "`action_mode` cannot change",
+        ),
+        (
+            "randomisation.hull_mass",
+            json!([1.5, 0.5]),
+            "hull_mass[0] = 1.5",
+        ),
+        ("randomisation.nonsense", json!(1), "no field"),
+    ] {
+        let e = refusal(c.call(
+            Command::SetConfig,
+            batch,
+            &json!({"field": field, "value": value}),
+        ));
+        assert!(e.contains(message), "{e}");
+    }
 
     // Bad input is refused with a message; nothing is lost.
-    let (h, body) = stepper.step(&[0.0; 3], 9);
-    assert_eq!(h.status, 1);
-    assert!(String::from_utf8_lossy(&body).contains("actions have 3 values"));
-    let (status, _, e) = c.call(99, 0, json!({}));
+    let e = refusal(stepper.step(&[0.0; 3]));
+    assert!(e.contains("actions have 3 values"), "{e}");
+    let e = refusal(stepper.step(&[0.0, 0.0, f32::NAN, 0.0]));
+    assert!(e.contains("env 1, side 0: NaN is not finite"), "{e}");
+    let (status, _, e) = call(&c, 99, 0, json!({}));
     assert_eq!(status, 1);
     assert!(e["error"].as_str().unwrap().contains("unknown command 99"));
-    let (status, _, e) = c.call(Command::Reset as u32, 77, json!({}));
-    assert!(status == 1 && e["error"].as_str().unwrap().contains("no batch 77"));
-    let (status, _, e) = c.call(
-        Command::Create as u32,
+    let e = refusal(c.call(Command::Reset, 77, &json!({})));
+    assert!(e.contains("no batch 77"), "{e}");
+    let e = refusal(c.call(
+        Command::Create,
         0,
-        json!({"config": {"control_period": -1}, "num_envs": 1}),
+        &json!({"config": {"control_period": -1}, "num_envs": 1}),
+    ));
+    assert!(e.contains("control_period = -1"), "{e}");
+    let e = refusal(c.call(Command::Create, 0, &json!({"num_envs": 0})));
+    assert!(e.contains("num_envs = 0"), "{e}");
+    let (_, reply) = c
+        .call_bytes(Command::Reset, batch, 0, b"{not json")
+        .map_or_else(|e| (0, e.to_string().into_bytes()), |ok| ok);
+    assert!(String::from_utf8_lossy(&reply).contains("not JSON"));
+    // After all that the batch still steps, and from where it was.
+    let (h, body) = stepper.step(&[0.1, 0.1, 0.2, 0.2]).unwrap();
+    local.step(&[0.1, 0.1, 0.2, 0.2]).unwrap();
+    assert_eq!(
+        section(&h, &body, 0),
+        f32_bytes(&local.buffers().observations)
     );
-    assert!(
-        status == 1 && e["error"].as_str().unwrap().contains("control_period = -1"),
-        "{e}"
-    );
-    let (status, _, _) = c.call(Command::Describe as u32, batch, json!({}));
-    assert_eq!(status, 0);
-    let (status, _, _) = c.call(Command::Close as u32, batch, json!({}));
-    assert_eq!(status, 0);
-    let (status, _, e) = c.call(Command::Describe as u32, batch, json!({}));
-    assert!(status == 1 && e["error"].as_str().unwrap().contains("no batch"));
+    c.call(Command::Describe, batch, &json!({})).unwrap();
+    c.call(Command::Close, batch, &json!({})).unwrap();
+    let e = refusal(c.call(Command::Describe, batch, &json!({})));
+    assert!(e.contains("no batch"), "{e}");
     drop(stepper);
     drop(c);
     assert!(
@@ -393,13 +281,43 @@ fn a_client_steps_a_batch_bit_identically_to_an_in_process_one() {
     );
 }
 
+fn f32_bytes(values: &[f32]) -> Vec<u8> {
+    values.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+#[test]
+fn a_spinning_transport_only_server_answers_with_the_reset_state() {
+    let name = format!("tensiongym-test-{}-s", std::process::id());
+    let server = Server::start_with(&name, &["--spin-us", "200", "--transport-only"]);
+    let mut c = connect(&name);
+    c.set_spin(Duration::from_micros(200));
+    let spec = c
+        .call(
+            Command::Create,
+            0,
+            &json!({"config": config(), "num_envs": 3}),
+        )
+        .unwrap();
+    let batch = spec["batch"].as_u64().unwrap();
+    let reset = c.call(Command::Reset, batch, &json!({"seed": 4})).unwrap();
+    let observations: Vec<f32> = serde_json::from_value(reset["observations"].clone()).unwrap();
+    let mut stepper = c.stepper(batch).unwrap();
+    for _ in 0..50 {
+        let (h, body) = stepper.step(&[0.3; 6]).unwrap();
+        assert_eq!(section(&h, &body, 0), f32_bytes(&observations));
+    }
+    let e = refusal(stepper.step(&[0.3; 5]));
+    assert!(e.contains("actions have 5 values"), "{e}");
+    drop(stepper);
+    drop(c);
+    assert!(server.interrupt().success());
+}
+
 #[test]
 fn a_second_server_with_the_same_name_is_refused() {
     let name = format!("tensiongym-test-{}-b", std::process::id());
     let first = Server::start(&name);
-    let c = Connection::open(&name);
-    let (status, _, _) = c.call(Command::Handshake as u32, 0, json!({}));
-    assert_eq!(status, 0);
+    let c = connect(&name);
     let second = Process::new(env!("CARGO_BIN_EXE_tensiongym-server"))
         .args(["--name", &name])
         .output()
@@ -410,34 +328,148 @@ fn a_second_server_with_the_same_name_is_refused() {
     assert!(first.interrupt().success());
 }
 
+/// Waits up to 5 s for `batch` to be freed, as seen by `c`.
+fn assert_freed(c: &Connection, batch: u64) {
+    let deadline = Instant::now() + Duration::from_secs(5);
+    loop {
+        match c.call(Command::Describe, batch, &json!({})) {
+            Err(ClientError::Refused(e)) => {
+                assert!(e.contains("no batch"), "{e}");
+                return;
+            }
+            Ok(_) => assert!(
+                Instant::now() < deadline,
+                "batch {batch} outlived its client"
+            ),
+            Err(e) => panic!("{e}"),
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
 #[test]
 fn a_departed_clients_batches_are_freed_and_the_others_kept() {
     let name = format!("tensiongym-test-{}-c", std::process::id());
     let server = Server::start(&name);
-    let staying = Connection::open(&name);
+    let staying = connect(&name);
     let create = json!({"config": config(), "num_envs": 1});
-    let (status, kept, _) = staying.call(Command::Create as u32, 0, create.clone());
+    let (status, kept, _) = call(&staying, Command::Create as u32, 0, create.clone());
     assert_eq!(status, 0);
-    let leaving = Connection::open(&name);
-    let (status, gone, _) = leaving.call(Command::Create as u32, 0, create);
+    let leaving = connect(&name);
+    let (status, gone, _) = call(&leaving, Command::Create as u32, 0, create);
     assert_eq!(status, 0);
     drop(leaving);
-    // Freed at the next housekeeping tick (every second).
-    let deadline = Instant::now() + Duration::from_secs(5);
-    loop {
-        let (status, _, e) = staying.call(Command::Describe as u32, gone, json!({}));
-        if status == 1 {
-            assert!(e["error"].as_str().unwrap().contains("no batch"));
-            break;
-        }
-        assert!(
-            Instant::now() < deadline,
-            "batch {gone} outlived its client"
-        );
-        std::thread::sleep(Duration::from_millis(100));
-    }
-    let (status, _, _) = staying.call(Command::Describe as u32, kept, json!({}));
-    assert_eq!(status, 0, "the staying client's batch is kept");
+    assert_freed(&staying, gone);
+    staying.call(Command::Describe, kept, &json!({})).unwrap();
     drop(staying);
     assert!(server.interrupt().success());
+}
+
+/// Run by `a_killed_clients_batch_is_freed` as a child process: creates a
+/// batch on the server named in `TENSIONGYM_TEST_SERVER`, steps it, prints
+/// its id and waits to be killed.
+#[test]
+#[ignore = "a child process of a_killed_clients_batch_is_freed"]
+fn child_client_that_gets_killed() {
+    let Ok(name) = std::env::var("TENSIONGYM_TEST_SERVER") else {
+        return;
+    };
+    let c = connect(&name);
+    let (status, batch, spec) = call(
+        &c,
+        Command::Create as u32,
+        0,
+        json!({"config": config(), "num_envs": 2}),
+    );
+    assert_eq!(status, 0, "{spec}");
+    c.call(Command::Reset, batch, &json!({"seed": 1})).unwrap();
+    let mut stepper = c.stepper(batch).unwrap();
+    stepper.step(&[0.0; 4]).unwrap();
+    println!("batch {batch}");
+    std::thread::sleep(Duration::from_secs(600));
+}
+
+#[test]
+fn a_killed_clients_batch_is_freed() {
+    use std::io::BufRead;
+    let name = format!("tensiongym-test-{}-k", std::process::id());
+    let server = Server::start(&name);
+    let staying = connect(&name);
+    let kept = staying
+        .call(
+            Command::Create,
+            0,
+            &json!({"config": config(), "num_envs": 1}),
+        )
+        .unwrap();
+    let kept = kept["batch"].as_u64().unwrap();
+    let mut child = Process::new(std::env::current_exe().unwrap())
+        .args([
+            "--exact",
+            "child_client_that_gets_killed",
+            "--ignored",
+            "--nocapture",
+        ])
+        .env("TENSIONGYM_TEST_SERVER", &name)
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stdout = std::io::BufReader::new(child.stdout.take().unwrap());
+    let batch = stdout
+        .lines()
+        .map_while(Result::ok)
+        .find_map(|line| {
+            line.strip_prefix("batch ")
+                .map(|id| id.parse::<u64>().unwrap())
+        })
+        .expect("the child reports its batch");
+    staying.call(Command::Describe, batch, &json!({})).unwrap();
+    child.kill().unwrap(); // SIGKILL: no chance to close anything
+    child.wait().unwrap();
+    assert_freed(&staying, batch);
+    staying
+        .call(Command::Reset, kept, &json!({"seed": 2}))
+        .unwrap();
+    let mut stepper = staying.stepper(kept).unwrap();
+    stepper.step(&[0.0; 2]).unwrap();
+    drop(stepper);
+    drop(staying);
+    assert!(server.interrupt().success());
+}
+
+#[test]
+fn a_killed_server_is_reported_and_a_new_one_starts_over_its_remains() {
+    let name = format!("tensiongym-test-{}-r", std::process::id());
+    let mut server = Server::start(&name);
+    let mut c = connect(&name);
+    c.set_timeout(Duration::from_secs(30));
+    let (status, batch, _) = call(
+        &c,
+        Command::Create as u32,
+        0,
+        json!({"config": config(), "num_envs": 1}),
+    );
+    assert_eq!(status, 0);
+    c.call(Command::Reset, batch, &json!({"seed": 1})).unwrap();
+    let mut stepper = c.stepper(batch).unwrap();
+    stepper.step(&[0.0; 2]).unwrap();
+    server.0.kill().unwrap(); // SIGKILL: its shared memory stays behind
+    server.0.wait().unwrap();
+    match stepper.step(&[0.0; 2]) {
+        Err(ClientError::ServerGone(_)) => {}
+        other => panic!("expected ServerGone, got {other:?}"),
+    }
+    drop(stepper);
+    drop(c);
+    let restarted = Server::start(&name);
+    let c = connect(&name);
+    let (status, _, e) = call(
+        &c,
+        Command::Create as u32,
+        0,
+        json!({"config": config(), "num_envs": 1}),
+    );
+    assert_eq!(status, 0, "{e}");
+    drop(c);
+    assert!(restarted.interrupt().success());
 }

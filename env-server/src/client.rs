@@ -1,0 +1,350 @@
+//! A Rust client of `tensiongym-server`: the server's integration tests and
+//! the latency benchmark use it; the Python client mirrors it.
+//!
+//! One [`Connection`] per process talks to the control service; a
+//! [`Stepper`] per batch talks to its step service. Every wait blocks on the
+//! server's response event (after an optional spin), re-checks that the
+//! server is still there about every 200 ms, and gives up after the
+//! connection's timeout, so no call hangs.
+
+use std::time::{Duration, Instant};
+
+use iceoryx2::port::client::Client;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::prelude::*;
+use serde_json::Value;
+use thiserror::Error;
+
+use crate::protocol::{
+    self, Command, ControlRequest, ControlResponse, PROTOCOL_VERSION, StepRequest, StepResponse,
+};
+
+/// How often a wait checks that the server still exists.
+const LIVENESS_CHECK: Duration = Duration::from_millis(200);
+
+/// Why a client call failed.
+#[derive(Debug, Error)]
+pub enum ClientError {
+    #[error("no tensiongym-server serves {name:?} (waited {waited:?}): {detail}")]
+    NoServer {
+        name: String,
+        waited: Duration,
+        detail: String,
+    },
+    #[error("the server of {0:?} is gone")]
+    ServerGone(String),
+    #[error("no reply from the server of {name:?} within {timeout:?}")]
+    Timeout { name: String, timeout: Duration },
+    #[error("the server refused: {0}")]
+    Refused(String),
+    #[error("protocol version {got} is not this client's {PROTOCOL_VERSION}")]
+    Version { got: u32 },
+    #[error("the reply is not JSON: {0}")]
+    Json(#[from] serde_json::Error),
+    #[error("iceoryx2: {0}")]
+    Ipc(String),
+}
+
+fn ipc<E: std::fmt::Debug>(e: E) -> ClientError {
+    ClientError::Ipc(format!("{e:?}"))
+}
+
+type ControlClient = Client<ipc::Service, [u8], ControlRequest, [u8], ControlResponse>;
+type StepClient = Client<ipc::Service, [f32], StepRequest, [u8], StepResponse>;
+
+/// A connection to the server named `name` (its `--name`).
+pub struct Connection {
+    node: Node<ipc::Service>,
+    control: ControlClient,
+    notifier: Notifier<ipc::Service>,
+    listener: Listener<ipc::Service>,
+    name: String,
+    /// Longest wait for one reply.
+    timeout: Duration,
+    /// Busy-polling before blocking on the response event.
+    spin: Duration,
+}
+
+fn service_name(name: String) -> Result<ServiceName, ClientError> {
+    ServiceName::new(&name).map_err(|e| ClientError::Ipc(format!("service name {name:?}: {e:?}")))
+}
+
+impl Connection {
+    /// Opens server `name`'s services, waiting up to `wait` for it to
+    /// start, and checks the protocol version.
+    pub fn open(name: &str, wait: Duration) -> Result<Self, ClientError> {
+        set_log_level_from_env_or(LogLevel::Error);
+        let node = NodeBuilder::new().create::<ipc::Service>().map_err(ipc)?;
+        let started = Instant::now();
+        let control = loop {
+            let opened = node
+                .service_builder(&service_name(protocol::control_service(name))?)
+                .request_response::<[u8], [u8]>()
+                .request_user_header::<ControlRequest>()
+                .response_user_header::<ControlResponse>()
+                .open();
+            match opened {
+                Ok(service) => break service,
+                Err(e) if started.elapsed() >= wait => {
+                    return Err(ClientError::NoServer {
+                        name: name.into(),
+                        waited: wait,
+                        detail: format!("{e:?}"),
+                    });
+                }
+                Err(_) => std::thread::sleep(Duration::from_millis(20)),
+            }
+        };
+        let control = control
+            .client_builder()
+            .initial_max_slice_len(4096)
+            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .create()
+            .map_err(ipc)?;
+        let event = |n: String| -> Result<_, ClientError> {
+            node.service_builder(&service_name(n)?)
+                .event()
+                .open_or_create()
+                .map_err(ipc)
+        };
+        let notifier = event(protocol::request_event(name))?
+            .notifier_builder()
+            .create()
+            .map_err(ipc)?;
+        let listener = event(protocol::response_event(name))?
+            .listener_builder()
+            .create()
+            .map_err(ipc)?;
+        let connection = Self {
+            node,
+            control,
+            notifier,
+            listener,
+            name: name.into(),
+            timeout: Duration::from_secs(60),
+            spin: Duration::ZERO,
+        };
+        let hello = connection.call(Command::Handshake, 0, &Value::Null)?;
+        match hello["protocol_version"].as_u64() {
+            Some(v) if v == u64::from(PROTOCOL_VERSION) => Ok(connection),
+            other => Err(ClientError::Version {
+                got: other.unwrap_or(0) as u32,
+            }),
+        }
+    }
+
+    /// Sets the longest wait for one reply (default 60 s: a big batch's
+    /// reset settles every env).
+    pub fn set_timeout(&mut self, timeout: Duration) {
+        self.timeout = timeout;
+    }
+
+    /// Sets how long a wait busy-polls before blocking (default 0).
+    pub fn set_spin(&mut self, spin: Duration) {
+        self.spin = spin;
+    }
+
+    /// The server's name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// A control call with a JSON body (`Null` sends an empty body): the
+    /// reply's JSON, or [`ClientError::Refused`] with the server's message.
+    pub fn call(&self, command: Command, batch: u64, body: &Value) -> Result<Value, ClientError> {
+        let bytes = if body.is_null() {
+            Vec::new()
+        } else {
+            serde_json::to_vec(body)?
+        };
+        let (_, reply) = self.call_bytes(command, batch, 0, &bytes)?;
+        Ok(serde_json::from_slice(&reply)?)
+    }
+
+    /// A control call with raw bytes both ways, on env `env` of `batch`:
+    /// the reply's batch and body, or [`ClientError::Refused`].
+    pub fn call_bytes(
+        &self,
+        command: Command,
+        batch: u64,
+        env: u32,
+        bytes: &[u8],
+    ) -> Result<(u64, Vec<u8>), ClientError> {
+        let (status, batch, reply) = self.call_raw(command as u32, batch, env, bytes)?;
+        if status == 0 {
+            return Ok((batch, reply));
+        }
+        let message = serde_json::from_slice::<Value>(&reply)
+            .ok()
+            .and_then(|v| v["error"].as_str().map(String::from))
+            .unwrap_or_else(|| String::from_utf8_lossy(&reply).into_owned());
+        Err(ClientError::Refused(message))
+    }
+
+    /// A control call of any command number, with any version: (status,
+    /// batch, body). For tests of the server's refusals.
+    pub fn call_raw(
+        &self,
+        command: u32,
+        batch: u64,
+        env: u32,
+        bytes: &[u8],
+    ) -> Result<(u32, u64, Vec<u8>), ClientError> {
+        self.call_versioned(PROTOCOL_VERSION, command, batch, env, bytes)
+    }
+
+    /// [`Connection::call_raw`] with a chosen protocol version.
+    pub fn call_versioned(
+        &self,
+        version: u32,
+        command: u32,
+        batch: u64,
+        env: u32,
+        bytes: &[u8],
+    ) -> Result<(u32, u64, Vec<u8>), ClientError> {
+        let mut request = self.control.loan_slice_uninit(bytes.len()).map_err(ipc)?;
+        *request.user_header_mut() = ControlRequest {
+            version,
+            command,
+            batch,
+            env,
+            reserved: 0,
+        };
+        let pending = request.write_from_slice(bytes).send().map_err(ipc)?;
+        self.notifier.notify().map_err(ipc)?;
+        self.wait(
+            || {
+                Ok(pending.receive().map_err(ipc)?.map(|response| {
+                    let h = *response.user_header();
+                    (h.status, h.batch, response.payload().to_vec())
+                }))
+            },
+            || pending.is_connected() && pending.number_of_server_connections() > 0,
+        )
+    }
+
+    /// Polls `receive` until it gives a reply: spinning first, then blocking
+    /// on the response event; fails when `connected` turns false twice in a
+    /// row (after a cleanup of dead nodes), or after the timeout.
+    fn wait<T>(
+        &self,
+        mut receive: impl FnMut() -> Result<Option<T>, ClientError>,
+        connected: impl Fn() -> bool,
+    ) -> Result<T, ClientError> {
+        let started = Instant::now();
+        while started.elapsed() < self.spin {
+            if let Some(reply) = receive()? {
+                return Ok(reply);
+            }
+            std::hint::spin_loop();
+        }
+        let mut checked = Instant::now();
+        loop {
+            if let Some(reply) = receive()? {
+                return Ok(reply);
+            }
+            if checked.elapsed() >= LIVENESS_CHECK {
+                checked = Instant::now();
+                self.node.try_cleanup_dead_nodes();
+                // A reply may have landed just before the disconnect.
+                if !connected() {
+                    return match receive()? {
+                        Some(reply) => Ok(reply),
+                        None => Err(ClientError::ServerGone(self.name.clone())),
+                    };
+                }
+            }
+            if started.elapsed() >= self.timeout {
+                return Err(ClientError::Timeout {
+                    name: self.name.clone(),
+                    timeout: self.timeout,
+                });
+            }
+            self.listener
+                .timed_wait(|_| {}, Duration::from_millis(50))
+                .map_err(ipc)?;
+        }
+    }
+
+    /// A stepper for `batch`.
+    pub fn stepper(&self, batch: u64) -> Result<Stepper<'_>, ClientError> {
+        let client = self
+            .node
+            .service_builder(&service_name(protocol::step_service(&self.name, batch))?)
+            .request_response::<[f32], [u8]>()
+            .request_user_header::<StepRequest>()
+            .response_user_header::<StepResponse>()
+            .open()
+            .map_err(|e| ClientError::Refused(format!("batch {batch} has no step service: {e:?}")))?
+            .client_builder()
+            .initial_max_slice_len(64)
+            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .create()
+            .map_err(ipc)?;
+        Ok(Stepper {
+            connection: self,
+            client,
+            batch,
+            seq: 0,
+        })
+    }
+}
+
+/// A batch's step client.
+pub struct Stepper<'a> {
+    connection: &'a Connection,
+    client: StepClient,
+    batch: u64,
+    seq: u64,
+}
+
+impl Stepper<'_> {
+    /// Steps the batch with `actions` (num_envs × 2) and hands the
+    /// response header and body (still in shared memory) to `read`; a
+    /// refusal is [`ClientError::Refused`] with the server's message.
+    pub fn step_with<R>(
+        &mut self,
+        actions: &[f32],
+        read: impl FnOnce(&StepResponse, &[u8]) -> R,
+    ) -> Result<R, ClientError> {
+        self.seq += 1;
+        let mut request = self.client.loan_slice_uninit(actions.len()).map_err(ipc)?;
+        *request.user_header_mut() = StepRequest {
+            version: PROTOCOL_VERSION,
+            reserved: 0,
+            batch: self.batch,
+            seq: self.seq,
+        };
+        let pending = request.write_from_slice(actions).send().map_err(ipc)?;
+        self.connection.notifier.notify().map_err(ipc)?;
+        let mut read = Some(read);
+        let seq = self.seq;
+        self.connection.wait(
+            || {
+                let Some(response) = pending.receive().map_err(ipc)? else {
+                    return Ok(None);
+                };
+                let header = *response.user_header();
+                if header.status != 0 {
+                    let message = String::from_utf8_lossy(response.payload()).into_owned();
+                    return Err(ClientError::Refused(message));
+                }
+                if header.seq != seq {
+                    return Err(ClientError::Ipc(format!(
+                        "step reply {} to request {seq}",
+                        header.seq
+                    )));
+                }
+                let read = read.take().expect("a reply is read once");
+                Ok(Some(read(&header, response.payload())))
+            },
+            || pending.is_connected() && pending.number_of_server_connections() > 0,
+        )
+    }
+
+    /// Steps, copying the reply out of shared memory.
+    pub fn step(&mut self, actions: &[f32]) -> Result<(StepResponse, Vec<u8>), ClientError> {
+        self.step_with(actions, |h, body| (*h, body.to_vec()))
+    }
+}
