@@ -258,10 +258,8 @@ fn a_client_steps_a_batch_bit_identically_to_an_in_process_one() {
     assert!(e.contains("control_period = -1"), "{e}");
     let e = refusal(c.call(Command::Create, 0, &json!({"num_envs": 0})));
     assert!(e.contains("num_envs = 0"), "{e}");
-    let (_, reply) = c
-        .call_bytes(Command::Reset, batch, 0, b"{not json")
-        .map_or_else(|e| (0, e.to_string().into_bytes()), |ok| ok);
-    assert!(String::from_utf8_lossy(&reply).contains("not JSON"));
+    let e = refusal(c.call_bytes(Command::Reset, batch, 0, b"{not json"));
+    assert!(e.contains("not JSON"), "{e}");
     // After all that the batch still steps, and from where it was.
     let (h, body) = stepper.step(&[0.1, 0.1, 0.2, 0.2]).unwrap();
     local.step(&[0.1, 0.1, 0.2, 0.2]).unwrap();
