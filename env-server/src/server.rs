@@ -576,7 +576,7 @@ fn step(
     .map_err(|e| e.to_string())?;
     let batch = &hosted.batch;
     let b = batch.buffers();
-    let metrics_len = metric_names().len();
+    let metrics_len = b.episode_metrics.len() / batch.num_envs();
     let (offsets, total) = protocol::layout(
         batch.num_envs(),
         batch.observation_len(),
@@ -586,24 +586,28 @@ fn step(
     let body = &mut hosted.body;
     body.clear();
     body.resize(total, 0);
-    let mut at = offsets.iter().map(|&o| o as usize);
-    let mut put = |bytes: &mut dyn Iterator<Item = u8>| {
-        let start = at.next().expect("one offset per section");
-        for (dst, byte) in body[start..].iter_mut().zip(bytes) {
-            *dst = byte;
-        }
-    };
-    // In SECTION_LAYOUT's order.
-    put(&mut b.observations.iter().flat_map(|x| x.to_le_bytes()));
-    put(&mut b.rewards.iter().flat_map(|x| x.to_le_bytes()));
-    put(&mut b.terminated.iter().copied());
-    put(&mut b.truncated.iter().copied());
-    put(&mut b.infos.iter().flat_map(|x| x.to_le_bytes()));
-    put(&mut b.final_observations.iter().flat_map(|x| x.to_le_bytes()));
-    put(&mut b.final_infos.iter().flat_map(|x| x.to_le_bytes()));
-    put(&mut b.final_mask.iter().copied());
-    put(&mut b.episode_metrics.iter().flat_map(|x| x.to_le_bytes()));
-    put(&mut b.metrics_mask.iter().copied());
+    let [
+        o_obs,
+        o_rew,
+        o_term,
+        o_trunc,
+        o_info,
+        o_fobs,
+        o_finfo,
+        o_fmask,
+        o_met,
+        o_mmask,
+    ] = offsets.map(|o| o as usize);
+    put(&mut body[o_obs..], &b.observations);
+    put(&mut body[o_rew..], &b.rewards);
+    put(&mut body[o_term..], &b.terminated);
+    put(&mut body[o_trunc..], &b.truncated);
+    put(&mut body[o_info..], &b.infos);
+    put(&mut body[o_fobs..], &b.final_observations);
+    put(&mut body[o_finfo..], &b.final_infos);
+    put(&mut body[o_fmask..], &b.final_mask);
+    put(&mut body[o_met..], &b.episode_metrics);
+    put(&mut body[o_mmask..], &b.metrics_mask);
     Ok(StepResponse {
         num_envs: batch.num_envs() as u32,
         observation_len: batch.observation_len() as u32,
@@ -612,6 +616,40 @@ fn step(
         offsets,
         ..StepResponse::default()
     })
+}
+
+/// A number that goes into a step section as little-endian bytes.
+trait Wire: Copy {
+    const SIZE: usize;
+    fn write(self, to: &mut [u8]);
+}
+
+impl Wire for f32 {
+    const SIZE: usize = 4;
+    fn write(self, to: &mut [u8]) {
+        to.copy_from_slice(&self.to_le_bytes());
+    }
+}
+
+impl Wire for f64 {
+    const SIZE: usize = 8;
+    fn write(self, to: &mut [u8]) {
+        to.copy_from_slice(&self.to_le_bytes());
+    }
+}
+
+impl Wire for u8 {
+    const SIZE: usize = 1;
+    fn write(self, to: &mut [u8]) {
+        to[0] = self;
+    }
+}
+
+/// Writes `values` at the start of `to`.
+fn put<T: Wire>(to: &mut [u8], values: &[T]) {
+    for (chunk, &value) in to.chunks_exact_mut(T::SIZE).zip(values) {
+        value.write(chunk);
+    }
 }
 
 /// What a client needs to build its spaces and read the step sections.

@@ -471,3 +471,45 @@ fn a_killed_server_is_reported_and_a_new_one_starts_over_its_remains() {
     drop(c);
     assert!(restarted.interrupt().success());
 }
+
+#[test]
+fn the_latency_benchmark_times_every_case() {
+    let out = std::env::temp_dir().join(format!("tensiongym-latency-{}.json", std::process::id()));
+    let status = Process::new(env!("CARGO_BIN_EXE_tensiongym-latency"))
+        .args([
+            "--steps",
+            "50",
+            "--envs",
+            "2,3",
+            "--spin-us",
+            "100",
+            "--json",
+        ])
+        .arg(&out)
+        .args(["--server", env!("CARGO_BIN_EXE_tensiongym-server")])
+        .stderr(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let rows: Vec<Value> = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let cases: Vec<(u64, &str)> = rows
+        .iter()
+        .map(|r| (r["envs"].as_u64().unwrap(), r["waiting"].as_str().unwrap()))
+        .collect();
+    assert_eq!(
+        cases,
+        [
+            (2, "blocking"),
+            (2, "spinning"),
+            (3, "blocking"),
+            (3, "spinning")
+        ]
+    );
+    for row in &rows {
+        for key in ["raw_median_us", "server_median_us", "server_mean_us"] {
+            let t = row[key].as_f64().unwrap();
+            assert!(t.is_finite() && t > 0.0, "{key} = {t}");
+        }
+    }
+    let _ = std::fs::remove_file(out);
+}

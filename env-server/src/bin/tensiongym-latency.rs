@@ -1,0 +1,324 @@
+//! `tensiongym-latency`: the per-vector-step overhead of a round trip to
+//! `tensiongym-server`, against a bare iceoryx2 echo of the same sizes.
+//!
+//! For each batch size it times, after a warm-up:
+//! - `raw`: a child process of this binary answering `[f32]` requests with
+//!   a prebuilt body of the step reply's size, waking on events (blocking)
+//!   or busy-polling without events (spinning);
+//! - `server`: `tensiongym-server --transport-only` (the whole step path
+//!   but the physics), blocking, or with `--spin-us` on both ends.
+
+use std::process::{Child, Command as Process, ExitCode, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, anyhow};
+use clap::Parser;
+use env_core::env::INFO_LEN;
+use env_core::metrics::metric_names;
+use env_server::client::Connection;
+use env_server::protocol::{self, Command};
+use iceoryx2::prelude::*;
+use serde_json::json;
+
+/// Observation length of the default config (the spec says so; the raw
+/// echo only needs a body of the same size).
+const OBSERVATION_LEN: usize = 48;
+
+#[derive(Parser)]
+#[command(about = "Round-trip overhead of tensiongym-server against bare iceoryx2")]
+struct Args {
+    /// Batch sizes.
+    #[arg(long, value_delimiter = ',', default_value = "2,16")]
+    envs: Vec<usize>,
+    /// Timed round trips per case (after 10 % as warm-up).
+    #[arg(long, default_value_t = 5000)]
+    steps: usize,
+    /// Spin time of the spinning cases, µs.
+    #[arg(long, default_value_t = 2000)]
+    spin_us: u64,
+    /// The server binary (default: beside this one).
+    #[arg(long)]
+    server: Option<std::path::PathBuf>,
+    /// Write the results as JSON here too.
+    #[arg(long)]
+    json: Option<std::path::PathBuf>,
+    /// Internal: serve as the raw echo under this name.
+    #[arg(long, hide = true)]
+    raw_echo: Option<String>,
+    /// Internal: the raw echo busy-polls.
+    #[arg(long, hide = true)]
+    raw_spin: bool,
+    /// Internal: the raw echo's batch size.
+    #[arg(long, hide = true, default_value_t = 2)]
+    raw_envs: usize,
+}
+
+fn body_len(envs: usize) -> usize {
+    protocol::layout(envs, OBSERVATION_LEN, INFO_LEN, metric_names().len()).1
+}
+
+/// Round-trip times, µs: (median, mean).
+fn summarise(mut times: Vec<f64>) -> (f64, f64) {
+    times.sort_by(f64::total_cmp);
+    let mean = times.iter().sum::<f64>() / times.len() as f64;
+    (times[times.len() / 2], mean)
+}
+
+struct Reaped(Child);
+
+impl Drop for Reaped {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn service(name: &str) -> anyhow::Result<ServiceName> {
+    ServiceName::new(name).map_err(|e| anyhow!("{name}: {e:?}"))
+}
+
+/// The raw echo server (a child process).
+fn raw_echo(name: &str, envs: usize, spin: bool) -> anyhow::Result<()> {
+    set_log_level_from_env_or(LogLevel::Error);
+    let node = NodeBuilder::new()
+        .create::<ipc::Service>()
+        .map_err(|e| anyhow!("{e:?}"))?;
+    let server = node
+        .service_builder(&service(&format!("{name}/echo"))?)
+        .request_response::<[f32], [u8]>()
+        .max_clients(1)
+        .max_active_requests_per_client(1)
+        .max_response_buffer_size(1)
+        .max_loaned_requests(1)
+        .max_borrowed_responses_per_pending_response(1)
+        .create()
+        .map_err(|e| anyhow!("{e:?}"))?
+        .server_builder()
+        .initial_max_slice_len(body_len(envs))
+        .max_loaned_responses_per_request(1)
+        .create()
+        .map_err(|e| anyhow!("{e:?}"))?;
+    let listener = node
+        .service_builder(&service(&format!("{name}/echo-request"))?)
+        .event()
+        .open_or_create()
+        .map_err(|e| anyhow!("{e:?}"))?
+        .listener_builder()
+        .create()
+        .map_err(|e| anyhow!("{e:?}"))?;
+    let notifier = node
+        .service_builder(&service(&format!("{name}/echo-response"))?)
+        .event()
+        .open_or_create()
+        .map_err(|e| anyhow!("{e:?}"))?
+        .notifier_builder()
+        .create()
+        .map_err(|e| anyhow!("{e:?}"))?;
+    let body = vec![7u8; body_len(envs)];
+    println!("ready");
+    loop {
+        if !spin {
+            listener
+                .timed_wait(|_| {}, Duration::from_secs(1))
+                .map_err(|e| anyhow!("{e:?}"))?;
+        }
+        while let Some(request) = server.receive().map_err(|e| anyhow!("{e:?}"))? {
+            request
+                .loan_slice_uninit(body.len())
+                .map_err(|e| anyhow!("{e:?}"))?
+                .write_from_slice(&body)
+                .send()
+                .map_err(|e| anyhow!("{e:?}"))?;
+            if !spin {
+                notifier.notify().map_err(|e| anyhow!("{e:?}"))?;
+            }
+        }
+        if spin {
+            std::hint::spin_loop();
+        }
+    }
+}
+
+/// Times `steps` round trips to a raw echo child.
+fn time_raw(args: &Args, envs: usize, spin: bool) -> anyhow::Result<(f64, f64)> {
+    let name = format!("tensiongym-latency-{}-{envs}-{spin}", std::process::id());
+    let mut child = Process::new(std::env::current_exe()?);
+    child.args(["--raw-echo", &name, "--raw-envs", &envs.to_string()]);
+    if spin {
+        child.arg("--raw-spin");
+    }
+    let mut child = Reaped(child.stdout(Stdio::piped()).spawn()?);
+    let mut ready = String::new();
+    std::io::BufRead::read_line(
+        &mut std::io::BufReader::new(child.0.stdout.take().context("no stdout")?),
+        &mut ready,
+    )?;
+    anyhow::ensure!(ready.trim() == "ready", "the raw echo did not start");
+    let node = NodeBuilder::new()
+        .create::<ipc::Service>()
+        .map_err(|e| anyhow!("{e:?}"))?;
+    let client = node
+        .service_builder(&service(&format!("{name}/echo"))?)
+        .request_response::<[f32], [u8]>()
+        .open()
+        .map_err(|e| anyhow!("{e:?}"))?
+        .client_builder()
+        .initial_max_slice_len(2 * envs)
+        .create()
+        .map_err(|e| anyhow!("{e:?}"))?;
+    let event = |suffix: &str| {
+        node.service_builder(&service(&format!("{name}/{suffix}"))?)
+            .event()
+            .open_or_create()
+            .map_err(|e| anyhow!("{e:?}"))
+    };
+    let notifier = event("echo-request")?
+        .notifier_builder()
+        .create()
+        .map_err(|e| anyhow!("{e:?}"))?;
+    let listener = event("echo-response")?
+        .listener_builder()
+        .create()
+        .map_err(|e| anyhow!("{e:?}"))?;
+    let actions = vec![0.1f32; 2 * envs];
+    let warm_up = args.steps / 10;
+    let mut times = Vec::with_capacity(args.steps);
+    let mut checksum = 0u64;
+    for k in 0..warm_up + args.steps {
+        let started = Instant::now();
+        let pending = client
+            .loan_slice_uninit(actions.len())
+            .map_err(|e| anyhow!("{e:?}"))?
+            .write_from_slice(&actions)
+            .send()
+            .map_err(|e| anyhow!("{e:?}"))?;
+        if !spin {
+            notifier.notify().map_err(|e| anyhow!("{e:?}"))?;
+        }
+        let deadline = Instant::now() + Duration::from_secs(10);
+        loop {
+            if let Some(response) = pending.receive().map_err(|e| anyhow!("{e:?}"))? {
+                checksum += u64::from(response.payload()[0]);
+                break;
+            }
+            anyhow::ensure!(Instant::now() < deadline, "the raw echo stopped answering");
+            if !spin {
+                listener
+                    .timed_wait(|_| {}, Duration::from_millis(100))
+                    .map_err(|e| anyhow!("{e:?}"))?;
+            }
+        }
+        if k >= warm_up {
+            times.push(started.elapsed().as_secs_f64() * 1e6);
+        }
+    }
+    anyhow::ensure!(checksum > 0, "empty replies");
+    Ok(summarise(times))
+}
+
+/// Times `steps` round trips to a transport-only tensiongym-server.
+fn time_server(args: &Args, envs: usize, spin: bool) -> anyhow::Result<(f64, f64)> {
+    let name = format!(
+        "tensiongym-latency-{}-server-{envs}-{spin}",
+        std::process::id()
+    );
+    let binary = match &args.server {
+        Some(path) => path.clone(),
+        None => std::env::current_exe()?.with_file_name("tensiongym-server"),
+    };
+    let spin_us = if spin { args.spin_us } else { 0 };
+    let _server = Reaped(
+        Process::new(&binary)
+            .args([
+                "--name",
+                &name,
+                "--transport-only",
+                "--spin-us",
+                &spin_us.to_string(),
+            ])
+            .spawn()
+            .with_context(|| format!("cannot start {}", binary.display()))?,
+    );
+    let mut c = Connection::open(&name, Duration::from_secs(20))?;
+    c.set_spin(Duration::from_micros(spin_us));
+    let spec = c.call(
+        Command::Create,
+        0,
+        &json!({"config": {"scenario": {"kind": "flat", "speed_kmh": 20, "duration": 1.0}}, "num_envs": envs, "threads": 1}),
+    )?;
+    let batch = spec["batch"].as_u64().context("no batch id")?;
+    anyhow::ensure!(
+        spec["observation"]["shape"][0] == OBSERVATION_LEN,
+        "observation length is not {OBSERVATION_LEN}"
+    );
+    c.call(Command::Reset, batch, &json!({"seed": 1}))?;
+    let mut stepper = c.stepper(batch)?;
+    let expected = body_len(envs);
+    let actions = vec![0.1f32; 2 * envs];
+    let warm_up = args.steps / 10;
+    let mut times = Vec::with_capacity(args.steps);
+    for k in 0..warm_up + args.steps {
+        let started = Instant::now();
+        let len = stepper.step_with(&actions, |_, body| body.len())?;
+        anyhow::ensure!(len >= expected, "short reply");
+        if k >= warm_up {
+            times.push(started.elapsed().as_secs_f64() * 1e6);
+        }
+    }
+    Ok(summarise(times))
+}
+
+fn run(args: &Args) -> anyhow::Result<()> {
+    set_log_level_from_env_or(LogLevel::Error);
+    if let Some(name) = &args.raw_echo {
+        return raw_echo(name, args.raw_envs, args.raw_spin);
+    }
+    anyhow::ensure!(
+        args.steps >= 10,
+        "--steps = {} must be at least 10",
+        args.steps
+    );
+    anyhow::ensure!(
+        args.envs.iter().all(|&n| (1..=4096).contains(&n)),
+        "--envs = {:?}: each must be 1 … 4096",
+        args.envs
+    );
+    println!(
+        "{:>5} {:>9} {:>14} {:>14} {:>7}",
+        "envs", "waiting", "raw µs (med)", "server µs (med)", "ratio"
+    );
+    let mut rows = Vec::new();
+    for &envs in &args.envs {
+        for spin in [false, true] {
+            let (raw_median, raw_mean) = time_raw(args, envs, spin)?;
+            let (median, mean) = time_server(args, envs, spin)?;
+            let waiting = if spin { "spinning" } else { "blocking" };
+            println!(
+                "{envs:>5} {waiting:>9} {raw_median:>14.1} {median:>15.1} {:>7.2}",
+                median / raw_median
+            );
+            rows.push(json!({
+                "envs": envs, "waiting": waiting,
+                "raw_median_us": raw_median, "raw_mean_us": raw_mean,
+                "server_median_us": median, "server_mean_us": mean,
+                "ratio_median": median / raw_median,
+            }));
+        }
+    }
+    if let Some(path) = &args.json {
+        std::fs::write(path, serde_json::to_string_pretty(&rows)?)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    match run(&args) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("tensiongym-latency: error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
