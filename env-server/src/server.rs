@@ -523,7 +523,10 @@ impl State {
             .request_response::<[f32], [u8]>()
             .request_user_header::<StepRequest>()
             .response_user_header::<StepResponse>()
-            .max_clients(self.settings.max_clients)
+            // One stepping client per batch: its response segment then
+            // holds 1 × 2 × 1 × 3 = 6 bodies (iceoryx2's sizing rule), 6 ×
+            // 6.4 MB for 4096 envs, not the 384 of the defaults.
+            .max_clients(1)
             .max_servers(1)
             .max_active_requests_per_client(1)
             .max_response_buffer_size(1)
