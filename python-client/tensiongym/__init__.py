@@ -1,3 +1,55 @@
-"""tensiongym's Python client. So far it holds only ``protocol``, the
-mirror of the server's wire headers; the gymnasium environments, the SB3
-vector env and the CLI are still to come (issue 7)."""
+"""tensiongym: active track tensioning of a tracked vehicle, as gymnasium
+and stable-baselines3 environments served over shared memory by
+``tensiongym-server``.
+
+Importing the package registers ``tensiongym/ActiveTensioner-v0``::
+
+    import gymnasium, tensiongym
+    env = gymnasium.make("tensiongym/ActiveTensioner-v0")
+    envs = gymnasium.make_vec("tensiongym/ActiveTensioner-v0", num_envs=4)
+
+``tensiongym.sb3.TensionerVecEnv`` is the SB3 ``VecEnv`` (``sb3`` extra).
+"""
+
+from __future__ import annotations
+
+import gymnasium
+
+from .env import TensionerEnv
+from .errors import (
+    ClosedError,
+    ProtocolMismatch,
+    ServerGone,
+    ServerNotFound,
+    ServerRefused,
+    ServerTimeout,
+    TensiongymError,
+)
+from .launcher import PrivateServer, find_server_binary
+from .session import CONFIG_KEYS, InvalidConfig
+from .vector import TensionerVectorEnv
+
+__all__ = [
+    "CONFIG_KEYS",
+    "ClosedError",
+    "InvalidConfig",
+    "PrivateServer",
+    "ProtocolMismatch",
+    "ServerGone",
+    "ServerNotFound",
+    "ServerRefused",
+    "ServerTimeout",
+    "TensionerEnv",
+    "TensionerVectorEnv",
+    "TensiongymError",
+    "find_server_binary",
+]
+
+ENV_ID = "tensiongym/ActiveTensioner-v0"
+
+if ENV_ID not in gymnasium.registry:
+    gymnasium.register(
+        id=ENV_ID,
+        entry_point="tensiongym.env:TensionerEnv",
+        vector_entry_point="tensiongym.vector:TensionerVectorEnv",
+    )

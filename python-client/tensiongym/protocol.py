@@ -98,3 +98,23 @@ class StepResponse(ctypes.Structure):
 
 
 HEADERS = {cls.__name__: cls for cls in (ControlRequest, ControlResponse, StepRequest, StepResponse)}
+
+
+def control_service(prefix: str) -> str:
+    """``P/control``."""
+    return f"{prefix}/control"
+
+
+def step_service(prefix: str, batch: int) -> str:
+    """``P/batch/<id>/step``."""
+    return f"{prefix}/batch/{batch}/step"
+
+
+def request_event(prefix: str) -> str:
+    """``P/request``: notified by clients after sending."""
+    return f"{prefix}/request"
+
+
+def response_event(prefix: str) -> str:
+    """``P/response``: notified by the server after answering."""
+    return f"{prefix}/response"

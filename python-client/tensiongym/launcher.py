@@ -1,0 +1,125 @@
+"""Finding the ``tensiongym-server`` binary and running a private server.
+
+The binary is looked for in this order:
+
+1. the ``TENSIONGYM_SERVER`` environment variable (a path);
+2. ``tensiongym-server`` on ``PATH``;
+3. ``target/release/tensiongym-server`` of the checkout this package sits in
+   (an editable install from the repository).
+
+A private server is started under a unique ``--name`` and stopped by
+:meth:`PrivateServer.stop`, at interpreter exit, and (on Linux) when the
+thread that started it dies, through ``PR_SET_PDEATHSIG``.
+"""
+
+from __future__ import annotations
+
+import atexit
+import ctypes
+import os
+import secrets
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import weakref
+from pathlib import Path
+
+from .errors import ServerNotFound
+
+BUILD_HINT = (
+    "build it with `cargo build --release -p env-server` in the tensiongym checkout "
+    "(or `make test`), or set TENSIONGYM_SERVER=/path/to/tensiongym-server"
+)
+
+
+def find_server_binary() -> Path:
+    """The ``tensiongym-server`` executable, or :class:`ServerNotFound`
+    saying how to build one."""
+    named = os.environ.get("TENSIONGYM_SERVER")
+    if named:
+        path = Path(named)
+        if path.is_file() and os.access(path, os.X_OK):
+            return path
+        raise ServerNotFound(f"TENSIONGYM_SERVER={named!r} is not an executable file; {BUILD_HINT}")
+    on_path = shutil.which("tensiongym-server")
+    if on_path:
+        return Path(on_path)
+    checkout = Path(__file__).resolve().parents[2] / "target" / "release" / "tensiongym-server"
+    if checkout.is_file() and os.access(checkout, os.X_OK):
+        return checkout
+    raise ServerNotFound(f"no tensiongym-server binary found (TENSIONGYM_SERVER, PATH, {checkout}); {BUILD_HINT}")
+
+
+def _die_with_parent() -> None:
+    """In the child before exec: SIGTERM when the parent thread dies."""
+    pr_set_pdeathsig = 1
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.prctl(pr_set_pdeathsig, signal.SIGTERM)
+
+
+class PrivateServer:
+    """A ``tensiongym-server`` process of this client's own.
+
+    Args:
+        binary: the executable (default: :func:`find_server_binary`).
+        spin_us: the server's ``--spin-us`` (µs of busy-polling after each
+            answer; 0 blocks at once).
+        transport_only: the server's ``--transport-only`` (no physics; for
+            measuring the transport).
+    """
+
+    def __init__(self, binary: Path | None = None, *, spin_us: int = 0, transport_only: bool = False) -> None:
+        if spin_us < 0:
+            raise ValueError(f"spin_us = {spin_us}: must be ≥ 0")
+        self.binary = binary or find_server_binary()
+        self.name = f"tensiongym-py-{os.getpid()}-{secrets.token_hex(4)}"
+        log = tempfile.NamedTemporaryFile(prefix=f"{self.name}-", suffix=".log", delete=False)
+        self.log_path = Path(log.name)
+        args = [str(self.binary), "--name", self.name, "--spin-us", str(spin_us)]
+        if transport_only:
+            args.append("--transport-only")
+        self.process = subprocess.Popen(
+            args,
+            stdin=subprocess.DEVNULL,
+            stdout=log,
+            stderr=log,
+            preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None,
+            close_fds=True,
+        )
+        log.close()
+        # Stopped at exit even if the owner forgets; weakly, so the server
+        # object itself can be collected.
+        self._finalizer = weakref.finalize(self, _stop, self.process, self.log_path)
+        atexit.register(self._finalizer)
+
+    def alive(self) -> bool:
+        """Whether the process is still running."""
+        return self.process.poll() is None
+
+    def log_tail(self, lines: int = 20) -> str:
+        """The last lines of the server's log."""
+        try:
+            text = self.log_path.read_text(errors="replace")
+        except OSError:
+            return ""
+        return "\n".join(text.splitlines()[-lines:])
+
+    def stop(self) -> None:
+        """Stops the server (SIGTERM, then SIGKILL after 5 s); idempotent."""
+        self._finalizer()
+
+
+def _stop(process: subprocess.Popen[bytes], log_path: Path) -> None:
+    if process.poll() is None:
+        process.terminate()
+        try:
+            process.wait(timeout=5)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+    try:
+        log_path.unlink()
+    except OSError:
+        pass

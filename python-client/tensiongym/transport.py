@@ -1,0 +1,324 @@
+"""The client side of the server's services, over iceoryx2's Python bindings.
+
+:class:`Connection` talks to ``P/control`` (JSON or raw bodies);
+:class:`Stepper` talks to one batch's ``P/batch/<id>/step`` and exposes the
+step reply's sections as numpy arrays over shared memory. Every wait polls
+(optionally spinning first), then blocks on the ``P/response`` event in
+50 ms slices, checks the server's liveness every 200 ms and gives up after
+the timeout, so no call hangs.
+
+Two workarounds for iceoryx2 0.10.0's Python bindings (see
+``env-server/docs/iceoryx2-0.10-notes.md``): slice lengths are taken from
+``header.number_of_elements`` (``Slice.len()`` counts bytes, upstream
+#1533), and received memory is only read, never written.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import gc
+import json
+import time
+from typing import Any
+
+import iceoryx2 as iox2
+import numpy as np
+
+from . import protocol
+from .errors import ClosedError, ProtocolMismatch, ServerGone, ServerNotFound, ServerRefused, ServerTimeout
+from .launcher import PrivateServer
+
+_LIVENESS_CHECK = 0.2
+_SLICE = 0.05
+
+iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
+
+
+def _service(name: str) -> iox2.ServiceName:
+    return iox2.ServiceName.new(name)
+
+
+class Connection:
+    """A connection to the server named ``name``.
+
+    Args:
+        name: the server's ``--name``.
+        timeout: longest wait for one reply, s (a big batch's reset settles
+            every env; the default allows for it).
+        spin_us: µs of busy-polling before blocking on each reply.
+        wait: how long to wait for the server to appear, s.
+        server: the private server this connection owns (stopped on close).
+    """
+
+    def __init__(
+        self,
+        name: str,
+        *,
+        timeout: float = 120.0,
+        spin_us: int = 0,
+        wait: float = 20.0,
+        server: PrivateServer | None = None,
+    ) -> None:
+        if timeout <= 0:
+            raise ValueError(f"timeout = {timeout}: must be > 0 s")
+        if spin_us < 0:
+            raise ValueError(f"spin_us = {spin_us}: must be ≥ 0")
+        self.name = name
+        self.timeout = float(timeout)
+        self.spin = spin_us * 1e-6
+        self.server = server
+        self._closed = False
+        self._steppers: list[Stepper] = []
+        self.node = iox2.NodeBuilder.new().create(iox2.ServiceType.Ipc)
+        try:
+            self._open(wait)
+        except BaseException:
+            self.close()
+            raise
+
+    def _open(self, wait: float) -> None:
+        started = time.monotonic()
+        while True:
+            try:
+                service = (
+                    self.node.service_builder(_service(protocol.control_service(self.name)))
+                    .request_response(iox2.Slice[ctypes.c_uint8], iox2.Slice[ctypes.c_uint8])
+                    .request_header(protocol.ControlRequest)
+                    .response_header(protocol.ControlResponse)
+                    .open()
+                )
+                break
+            except iox2.RequestResponseOpenError as e:
+                if self.server is not None and not self.server.alive():
+                    raise ServerNotFound(
+                        f"the tensiongym-server {self.name!r} exited at start:\n{self.server.log_tail()}"
+                    ) from None
+                if time.monotonic() - started > wait:
+                    raise ServerNotFound(f"no tensiongym-server serves {self.name!r} (waited {wait} s): {e}") from None
+                time.sleep(0.02)
+        self._control_service = service
+        self._control = (
+            service.client_builder()
+            .initial_max_slice_len(4096)
+            .allocation_strategy(iox2.AllocationStrategy.PowerOfTwo)
+            .create()
+        )
+
+        def event(name: str) -> Any:
+            return self.node.service_builder(_service(name)).event().open_or_create()
+
+        self._request_event = event(protocol.request_event(self.name))
+        self._notifier = self._request_event.notifier_builder().create()
+        self._response_event = event(protocol.response_event(self.name))
+        self._listener = self._response_event.listener_builder().create()
+        hello = self.call(protocol.HANDSHAKE)
+        if hello.get("protocol_version") != protocol.PROTOCOL_VERSION:
+            raise ProtocolMismatch(
+                f"the server {self.name!r} speaks protocol {hello.get('protocol_version')}, "
+                f"this client {protocol.PROTOCOL_VERSION}: install matching versions"
+            )
+        self.server_version = hello.get("server_version")
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise ClosedError(f"the connection to {self.name!r} is closed")
+
+    def call(self, command: int, batch: int = 0, body: Any = None, *, env: int = 0) -> Any:
+        """A control call with a JSON body: the JSON reply, or
+        :class:`ServerRefused` with the server's message."""
+        raw = b"" if body is None else json.dumps(body).encode()
+        return json.loads(self.call_bytes(command, batch, raw, env=env))
+
+    def call_bytes(self, command: int, batch: int = 0, raw: bytes = b"", *, env: int = 0, version: int | None = None) -> bytes:
+        """A control call with raw bytes both ways: the reply body, or
+        :class:`ServerRefused`."""
+        self._check_open()
+        request = self._control.loan_slice_uninit(len(raw))
+        header = request.user_header().contents
+        header.version = protocol.PROTOCOL_VERSION if version is None else version
+        header.command = command
+        header.batch = batch
+        header.env = env
+        header.reserved = 0
+        if raw:
+            ctypes.memmove(request.payload_ptr, raw, len(raw))
+        pending = request.assume_init().send()
+        try:
+            self._notifier.notify()
+            response = self._wait(pending)
+            try:
+                status = response.user_header().contents.status
+                n = response.header.number_of_elements
+                reply = ctypes.string_at(response.payload_ptr, n) if n else b""
+            finally:
+                response.delete()
+        finally:
+            pending.delete()
+        if status != 0:
+            try:
+                message = json.loads(reply)["error"]
+            except (ValueError, KeyError, TypeError):
+                message = reply.decode(errors="replace")
+            raise ServerRefused(message)
+        return reply
+
+    def _wait(self, pending: Any) -> Any:
+        """The response to ``pending``: spinning first, then blocking."""
+        started = time.monotonic()
+        while time.monotonic() - started < self.spin:
+            response = pending.receive()
+            if response is not None:
+                return response
+        checked = time.monotonic()
+        while True:
+            response = pending.receive()
+            if response is not None:
+                return response
+            now = time.monotonic()
+            if now - checked >= _LIVENESS_CHECK:
+                checked = now
+                self._check_liveness(pending)
+            if now - started >= self.timeout:
+                raise ServerTimeout(f"no reply from the tensiongym-server {self.name!r} within {self.timeout} s")
+            self._listener.timed_wait(iox2.Duration.from_secs_f64(_SLICE))
+
+    def _check_liveness(self, pending: Any) -> None:
+        gone = self.server is not None and not self.server.alive()
+        if not gone:
+            self.node.try_cleanup_dead_nodes()
+            gone = not pending.is_connected or pending.number_of_server_connections == 0
+        # A reply may have landed just before the disconnect.
+        if gone and not pending.has_response:
+            detail = f"; its log ends:\n{self.server.log_tail()}" if self.server is not None else ""
+            raise ServerGone(f"the tensiongym-server {self.name!r} is gone{detail}")
+
+    def stepper(self, batch: int, num_envs: int) -> Stepper:
+        """A stepper for ``batch``."""
+        self._check_open()
+        stepper = Stepper(self, batch, num_envs)
+        self._steppers.append(stepper)
+        return stepper
+
+    def close(self) -> None:
+        """Deletes the ports and the node (and stops a private server);
+        idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        for stepper in self._steppers:
+            stepper.close()
+        self._steppers.clear()
+        for port in ("_control", "_notifier", "_listener"):
+            obj = getattr(self, port, None)
+            if obj is not None:
+                obj.delete()
+            setattr(self, port, None)
+        self._control_service = self._request_event = self._response_event = None
+        self.node = None
+        gc.collect()
+        if self.server is not None:
+            self.server.stop()
+
+
+class StepReply:
+    """One step reply's sections as read-only numpy arrays over shared
+    memory, valid until the stepper's next step or release."""
+
+    __slots__ = ("observations", "rewards", "terminated", "truncated", "infos", "final_observations",
+                 "final_infos", "final_mask", "episode_metrics", "metrics_mask")
+
+    def __init__(self, address: int, header: Any, length: int) -> None:
+        n, o, i, m = header.num_envs, header.observation_len, header.info_len, header.metrics_len
+        raw = np.frombuffer((ctypes.c_uint8 * length).from_address(address), dtype=np.uint8)
+        raw.flags.writeable = False
+        at = header.offsets
+
+        def section(k: int, dtype: type, shape: tuple[int, ...]) -> np.ndarray:
+            count = int(np.prod(shape))
+            size = np.dtype(dtype).itemsize * count
+            return raw[at[k]:at[k] + size].view(dtype).reshape(shape)
+
+        self.observations = section(0, np.float32, (n, o))
+        self.rewards = section(1, np.float64, (n,))
+        self.terminated = section(2, np.bool_, (n,))
+        self.truncated = section(3, np.bool_, (n,))
+        self.infos = section(4, np.float64, (n, i))
+        self.final_observations = section(5, np.float32, (n, o))
+        self.final_infos = section(6, np.float64, (n, i))
+        self.final_mask = section(7, np.bool_, (n,))
+        self.episode_metrics = section(8, np.float64, (n, m))
+        self.metrics_mask = section(9, np.bool_, (n,))
+
+
+class Stepper:
+    """The step client of one batch of ``num_envs`` envs."""
+
+    def __init__(self, connection: Connection, batch: int, num_envs: int) -> None:
+        self.connection = connection
+        self.batch = batch
+        self.num_envs = num_envs
+        self._service = (
+            connection.node.service_builder(_service(protocol.step_service(connection.name, batch)))
+            .request_response(iox2.Slice[ctypes.c_float], iox2.Slice[ctypes.c_uint8])
+            .request_header(protocol.StepRequest)
+            .response_header(protocol.StepResponse)
+            .open()
+        )
+        self._client = (
+            self._service.client_builder()
+            .initial_max_slice_len(2 * num_envs)
+            .allocation_strategy(iox2.AllocationStrategy.PowerOfTwo)
+            .create()
+        )
+        self._seq = 0
+        self._held: tuple[Any, Any] | None = None
+
+    def step(self, actions: np.ndarray) -> StepReply:
+        """Sends ``actions`` (float32, num_envs × 2, C-contiguous) and waits
+        for the reply, which stays valid until the next step or
+        :meth:`release`; a refusal raises :class:`ServerRefused`."""
+        self.connection._check_open()
+        self.release()
+        count = actions.size
+        request = self._client.loan_slice_uninit(count)
+        self._seq += 1
+        header = request.user_header().contents
+        header.version = protocol.PROTOCOL_VERSION
+        header.reserved = 0
+        header.batch = self.batch
+        header.seq = self._seq
+        ctypes.memmove(request.payload_ptr, actions.ctypes.data, 4 * count)
+        pending = request.assume_init().send()
+        try:
+            self.connection._notifier.notify()
+            response = self.connection._wait(pending)
+        except BaseException:
+            pending.delete()
+            raise
+        self._held = (response, pending)
+        reply_header = response.user_header().contents
+        length = response.header.number_of_elements
+        if reply_header.status != 0:
+            message = ctypes.string_at(response.payload_ptr, length).decode(errors="replace")
+            self.release()
+            raise ServerRefused(message)
+        if reply_header.seq != self._seq:
+            self.release()
+            raise ServerGone(f"step reply {reply_header.seq} to request {self._seq}: the stream is out of order")
+        return StepReply(response.payload_ptr, reply_header, length)
+
+    def release(self) -> None:
+        """Frees the last reply's shared memory (its arrays go stale)."""
+        if self._held is not None:
+            response, pending = self._held
+            self._held = None
+            response.delete()
+            pending.delete()
+
+    def close(self) -> None:
+        """Deletes the port; idempotent."""
+        self.release()
+        if self._client is not None:
+            self._client.delete()
+            self._client = None
+            self._service = None

@@ -1,0 +1,199 @@
+"""``tensiongym.TensionerVectorEnv``: a batch of envs, a gymnasium
+``VectorEnv``, with one shared-memory round trip per step."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AutoresetMode
+from gymnasium.vector.utils import batch_space
+
+from .env import RENDER_SIZE
+from .session import BatchSession, build_config
+from .spaces import action_space, observation_space
+
+_MODES = {
+    AutoresetMode.NEXT_STEP: "next_step",
+    AutoresetMode.SAME_STEP: "same_step",
+    AutoresetMode.DISABLED: "disabled",
+}
+
+
+def _mode(value: AutoresetMode | str) -> AutoresetMode:
+    if isinstance(value, AutoresetMode):
+        return value
+    for mode, name in _MODES.items():
+        if value in (name, mode.value, mode.name):
+            return mode
+    raise ValueError(f"autoreset_mode = {value!r}: must be an AutoresetMode or one of {list(_MODES.values())}")
+
+
+class TensionerVectorEnv(gym.vector.VectorEnv):
+    """``num_envs`` tensioner envs in one server batch (see
+    :class:`tensiongym.TensionerEnv` for the env itself).
+
+    ## Arguments
+
+    ``gymnasium.make_vec("tensiongym/ActiveTensioner-v0", num_envs=4,
+    autoreset_mode=AutoresetMode.NEXT_STEP, render_mode=None, copy=True,
+    server=None, threads=0, timeout=120.0, spin_us=0, config=None,
+    **config_keys)``.
+
+    - ``autoreset_mode``: ``NEXT_STEP`` (gymnasium's default: the step after
+      an episode's end resets that env, with reward 0, and ignores its
+      action), ``SAME_STEP`` (the ending step returns the new episode's
+      first observation; the final ones are in ``infos["final_obs"]`` and
+      ``infos["final_info"]``) or ``DISABLED`` (reset ended envs yourself
+      with ``reset(options={"reset_mask": mask})``).
+    - ``copy``: ``True`` returns observations the caller owns; ``False``
+      returns read-only views of the server's reply in shared memory, valid
+      until the next ``step``/``reset``/``close``.
+    - ``threads``: the batch's worker threads on the server (0: all cores).
+
+    ## Infos
+
+    A dict of arrays with gymnasium's ``_key`` masks: every info column
+    (``info_columns`` names them, with units: envelope error, span
+    tensions, contact and derailment flags, reward terms, …) and, for
+    episodes that ended this step, ``"episode_metrics"``: a dict of the
+    episode's metrics (the same as ``tensiongym-sim bench`` reports) with
+    its mask (inside ``"final_info"`` in ``SAME_STEP`` mode).
+    """
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        *,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        render_mode: str | None = None,
+        copy: bool = True,
+        server: str | None = None,
+        threads: int = 0,
+        timeout: float = 120.0,
+        spin_us: int = 0,
+        render_size: tuple[int, int] = RENDER_SIZE,
+        config: dict[str, Any] | None = None,
+        **config_keys: Any,
+    ) -> None:
+        mode = _mode(autoreset_mode)
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode = {render_mode!r}: must be None or 'rgb_array'")
+        self._session = BatchSession(
+            num_envs,
+            _MODES[mode],
+            build_config(config, config_keys),
+            server=server,
+            threads=threads,
+            timeout=timeout,
+            spin_us=spin_us,
+        )
+        spec = self._session.spec
+        self.num_envs = self._session.num_envs
+        self.single_observation_space = observation_space(spec)
+        self.single_action_space = action_space(spec)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.metadata = {"autoreset_mode": mode, "render_modes": ["rgb_array"]}
+        self.render_mode = render_mode
+        self.render_size = render_size
+        self.copy = copy
+        self.spec_table = spec
+        self.info_columns = self._session.info_names
+        self.metric_names = self._session.metric_names
+        self._all = np.ones(self.num_envs, dtype=np.bool_)
+
+    @property
+    def autoreset_mode(self) -> AutoresetMode:
+        return self.metadata["autoreset_mode"]
+
+    def _columns(self, rows: np.ndarray, names: list[str], mask: np.ndarray) -> dict[str, Any]:
+        table = np.array(rows, dtype=np.float64, copy=True)
+        out: dict[str, Any] = {}
+        for j, name in enumerate(names):
+            out[name] = table[:, j]
+            out[f"_{name}"] = mask
+        return out
+
+    def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        """Resets every env (or those of ``options["reset_mask"]``); env i
+        draws from ``seed + i``, or from ``seed[i]`` for a list. Other
+        options (``scenario``, ``randomise``) go to the server."""
+        super().reset(seed=seed if isinstance(seed, int) else None)
+        options = dict(options or {})
+        mask = options.pop("reset_mask", None)
+        if mask is not None:
+            mask = np.asarray(mask)
+        if isinstance(seed, (list, tuple, np.ndarray)):
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"seed has {len(seeds)} entries; the batch has {self.num_envs} envs")
+            selected = mask if mask is not None else self._all
+            observations = infos = None
+            for i, s in enumerate(seeds):
+                if selected[i]:
+                    one = np.zeros(self.num_envs, dtype=np.bool_)
+                    one[i] = True
+                    # The server seeds env i with seed + i.
+                    shifted = None if s is None else int(s) - i
+                    if shifted is not None and shifted < 0:
+                        raise ValueError(f"seed[{i}] = {s}: must be ≥ {i} (env i draws from seed + i on the server)")
+                    observations, infos = self._session.reset(shifted, options, one)
+            if observations is None:
+                observations, infos = self._session.reset(None, options, np.zeros(self.num_envs, dtype=np.bool_))
+        else:
+            observations, infos = self._session.reset(seed, options, mask)
+        reset = mask if mask is not None else self._all
+        return observations, self._columns(infos, self.info_columns, reset.copy())
+
+    def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """One control period of every env."""
+        reply = self._session.step(actions)
+        observations = reply.observations.copy() if self.copy else reply.observations
+        rewards = reply.rewards.copy()
+        terminated = reply.terminated.copy()
+        truncated = reply.truncated.copy()
+        infos = self._columns(reply.infos, self.info_columns, self._all)
+        ended = reply.metrics_mask.copy()
+        metrics = None
+        if ended.any():
+            metrics = self._columns(reply.episode_metrics, self.metric_names, ended)
+        if self.autoreset_mode == AutoresetMode.SAME_STEP and reply.final_mask.any():
+            final = reply.final_mask.copy()
+            final_obs = np.full(self.num_envs, None, dtype=object)
+            for i in np.flatnonzero(final):
+                final_obs[i] = reply.final_observations[i].copy()
+            final_info = self._columns(reply.final_infos, self.info_columns, final)
+            if metrics is not None:
+                final_info["episode_metrics"], final_info["_episode_metrics"] = metrics, ended
+            infos.update(final_obs=final_obs, _final_obs=final, final_info=final_info, _final_info=final)
+        elif metrics is not None:
+            infos["episode_metrics"], infos["_episode_metrics"] = metrics, ended
+        if self.copy:
+            self._session._stepper.release()
+        return observations, rewards, terminated, truncated, infos
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """Every env's side view, (height, width, 3) uint8 each, with
+        ``render_mode="rgb_array"``."""
+        if self.render_mode != "rgb_array":
+            return None
+        width, height = self.render_size
+        return tuple(self._session.render(i, width, height) for i in range(self.num_envs))
+
+    def get_state(self, env: int) -> bytes:
+        """Env ``env``'s complete state as bytes."""
+        return self._session.snapshot(env)
+
+    def set_state(self, env: int, state: bytes) -> None:
+        """Restores env ``env`` from :meth:`get_state`'s bytes."""
+        self._session.restore(env, state)
+
+    def set_config(self, field: str, value: Any) -> dict[str, Any]:
+        """Sets one config field (e.g. ``"randomisation.hull_mass"``) for
+        every env's future resets; the new config."""
+        return self._session.set_config(field, value)
+
+    def close_extras(self, **kwargs: Any) -> None:
+        self._session.close()
