@@ -111,7 +111,14 @@ class Connection:
         self._notifier = self._request_event.notifier_builder().create()
         self._response_event = event(protocol.response_event(self.name))
         self._listener = self._response_event.listener_builder().create()
-        hello = self.call(protocol.HANDSHAKE)
+        try:
+            hello = self.call(protocol.HANDSHAKE)
+        except ServerRefused as e:
+            if "protocol version" in str(e):
+                raise ProtocolMismatch(
+                    f"the server {self.name!r} refused this client's protocol {protocol.PROTOCOL_VERSION}: {e}"
+                ) from None
+            raise
         if hello.get("protocol_version") != protocol.PROTOCOL_VERSION:
             raise ProtocolMismatch(
                 f"the server {self.name!r} speaks protocol {hello.get('protocol_version')}, "

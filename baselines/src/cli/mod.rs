@@ -6,6 +6,7 @@ mod bench;
 mod envelope;
 mod render;
 mod road;
+mod rollout;
 mod run;
 mod scenario_args;
 mod static_solve;
@@ -38,6 +39,8 @@ enum Command {
     Bench(bench::Args),
     /// Search the envelope PID's gains with a genetic algorithm (the paper's method).
     Tune(tune::Args),
+    /// Step an in-process batch with given actions; write its results as raw bytes.
+    Rollout(rollout::Args),
     /// The static solve: tune preloads and e so the vehicle rests at its design targets.
     #[command(name = "static", allow_negative_numbers = true)]
     Static(static_solve::Args),
@@ -53,6 +56,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Render(args) => render::run(args),
         Command::Bench(args) => bench::run(args),
         Command::Tune(args) => tune::run(args),
+        Command::Rollout(args) => rollout::run(args),
     }
 }
 

@@ -1,0 +1,337 @@
+"""Per-vector-step overhead of stepping tensiongym from Python.
+
+Every case steps a ``tensiongym-server`` started with ``--transport-only``:
+the server checks the actions and answers with the last reset's values
+without running the physics, so what is timed is the overhead alone (the
+Python wrappers, the vector-env machinery, the processes and the transport).
+``time.perf_counter()`` is taken around each vector ``step`` call, one call
+stepping all N envs.
+
+Cases, each at every env count of ``--envs``:
+
+- ``vector-blocking``: ``tensiongym.TensionerVectorEnv`` (one server batch
+  of N envs, one shared-memory round trip per step), blocking waits on both
+  ends (the default);
+- ``vector-spin``: the same against a server started with ``--spin-us``
+  (``PrivateServer(spin_us=…, transport_only=True)``), the client spinning
+  as long (``spin_us=…`` to the env): both ends busy-poll;
+- ``gym-async``: ``gymnasium.vector.AsyncVectorEnv`` of N
+  ``tensiongym.TensionerEnv`` (one subprocess and one 1-env batch each, all
+  on one shared server; default autoreset mode, default shared memory);
+- ``sb3-subproc``: stable-baselines3 ``SubprocVecEnv`` of N
+  ``tensiongym.TensionerEnv`` (likewise);
+- ``sb3-vecenv``: ``tensiongym.sb3.TensionerVecEnv`` (one batch of N).
+
+Each (case, N) gets a fresh transport-only server of its own (so no case
+sees another's clients or batches; the subprocess cases stay within the
+server's 16 control clients), a small flat scenario (``{"kind": "flat",
+"speed_kmh": 20, "duration": 1000.0}``, ``action_mode="valve"``; the
+episodes never end under ``--transport-only``), one reset, ``--steps // 10``
+untimed warm-up steps and ``--steps`` timed steps with a fixed float32 zero
+action array. Reported per case and N: median, mean and 90th percentile µs
+per vector step, the median over ``vector-blocking``'s median at the same N,
+and the set-up time (creation and reset, not in the step times). The
+subprocess cases use the ``--start-method`` context (default
+``forkserver``, SB3's own default: the fork server preloads this script's
+imports, so each worker starts quickly, and no iceoryx2 object is ever
+forked). The SB3 cases are skipped if stable-baselines3 is missing.
+
+Run, from the repository root, after ``cargo build --release -p
+env-server`` (the server binary is found as ``tensiongym.PrivateServer``
+finds it)::
+
+    .venv/bin/python python-client/benchmarks/step_overhead.py
+    .venv/bin/python python-client/benchmarks/step_overhead.py \\
+        --envs 2,16 --steps 2000 --json out/step_overhead.json
+
+With the defaults it takes well under two minutes on a 2-core machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import json
+import multiprocessing
+import os
+import platform
+import sys
+import time
+import traceback
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium
+import numpy as np
+
+import tensiongym
+
+# Imported here, not in the cases, so that the fork server (which imports
+# this script) preloads them and the SB3 workers need not import torch each.
+try:
+    import stable_baselines3
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    import tensiongym.sb3
+except ImportError:  # the `sb3` extra is not installed
+    stable_baselines3 = None
+    SubprocVecEnv = None
+
+CONFIG: dict[str, Any] = {
+    "scenario": {"kind": "flat", "speed_kmh": 20, "duration": 1000.0},
+    "action_mode": "valve",
+}
+"""The env config of every case (keyword arguments of the envs)."""
+
+BASELINE = "vector-blocking"
+
+
+@dataclass
+class Case:
+    key: str
+    label: str
+    needs_sb3: bool = False
+    subprocesses: bool = False
+
+
+CASES = [
+    Case("vector-blocking", "tensiongym.TensionerVectorEnv, blocking"),
+    Case("vector-spin", "tensiongym.TensionerVectorEnv, spin"),
+    Case("gym-async", "gymnasium AsyncVectorEnv × TensionerEnv", subprocesses=True),
+    Case("sb3-subproc", "SB3 SubprocVecEnv × TensionerEnv", needs_sb3=True, subprocesses=True),
+    Case("sb3-vecenv", "tensiongym.sb3.TensionerVecEnv", needs_sb3=True),
+]
+
+
+class Bench:
+    """One created vector env: how to reset, step and close it."""
+
+    def __init__(self, env: Any, num_envs: int, action_shape: tuple[int, ...], gym_api: bool) -> None:
+        self.env = env
+        self.num_envs = num_envs
+        self.actions = np.zeros(action_shape, dtype=np.float32)
+        self.gym_api = gym_api
+
+    def reset(self) -> np.ndarray:
+        if self.gym_api:
+            observations, _ = self.env.reset(seed=0)
+        else:
+            self.env.seed(0)
+            observations = self.env.reset()
+        return np.array(observations, copy=True)
+
+    def step(self) -> np.ndarray:
+        # The observations only, for the transport-only check.
+        return self.env.step(self.actions)[0]
+
+    def close(self) -> None:
+        self.env.close()
+
+
+def make_bench(case: Case, num_envs: int, server: str, spin_us: int, start_method: str) -> Bench:
+    """The vector env of ``case`` with ``num_envs`` envs on ``server``."""
+    if case.key in ("vector-blocking", "vector-spin"):
+        env = tensiongym.TensionerVectorEnv(
+            num_envs=num_envs, server=server, spin_us=spin_us if case.key == "vector-spin" else 0, **CONFIG
+        )
+        return Bench(env, num_envs, env.action_space.shape, gym_api=True)
+    # The env fns are pickled into the subprocesses: a partial of the class.
+    env_fn = functools.partial(tensiongym.TensionerEnv, server=server, **CONFIG)
+    if case.key == "gym-async":
+        env = gymnasium.vector.AsyncVectorEnv([env_fn] * num_envs, context=start_method)
+        return Bench(env, num_envs, env.action_space.shape, gym_api=True)
+    if case.key == "sb3-subproc":
+        env = SubprocVecEnv([env_fn] * num_envs, start_method=start_method)
+        return Bench(env, num_envs, (num_envs, *env.action_space.shape), gym_api=False)
+    if case.key == "sb3-vecenv":
+        env = tensiongym.sb3.TensionerVecEnv(num_envs=num_envs, server=server, **CONFIG)
+        return Bench(env, num_envs, (num_envs, *env.action_space.shape), gym_api=False)
+    raise ValueError(f"unknown case {case.key!r}")
+
+
+def run_case(case: Case, num_envs: int, steps: int, warmup: int, spin_us: int, start_method: str) -> dict[str, Any]:
+    """Times one case at one env count on a fresh transport-only server."""
+    started = time.perf_counter()
+    server = tensiongym.PrivateServer(spin_us=spin_us if case.key == "vector-spin" else 0, transport_only=True)
+    bench = None
+    try:
+        bench = make_bench(case, num_envs, server.name, spin_us, start_method)
+        reset_observations = bench.reset()
+        setup = time.perf_counter() - started
+        step = bench.step
+        for _ in range(warmup):
+            step()
+        times = np.empty(steps, dtype=np.float64)
+        clock = time.perf_counter
+        for i in range(steps):
+            t0 = clock()
+            step()
+            times[i] = clock() - t0
+        last = np.asarray(step())
+        if not server.alive():
+            raise RuntimeError(f"the server died during the case:\n{server.log_tail()}")
+    finally:
+        try:
+            if bench is not None:
+                bench.close()
+        finally:
+            server.stop()
+    us = times * 1e6
+    return {
+        "case": case.key,
+        "label": case.label,
+        "num_envs": num_envs,
+        "steps": steps,
+        "warmup": warmup,
+        "median_us": float(np.median(us)),
+        "mean_us": float(np.mean(us)),
+        "p90_us": float(np.percentile(us, 90)),
+        "min_us": float(np.min(us)),
+        "max_us": float(np.max(us)),
+        "setup_s": setup,
+        "spin_us": spin_us if case.key == "vector-spin" else 0,
+        "start_method": start_method if case.subprocesses else None,
+        # Transport-only replies repeat the reset's values.
+        "observations_repeat_reset": bool(np.array_equal(last, reset_observations)),
+    }
+
+
+def cpu_model() -> str:
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def parse_envs(text: str) -> list[int]:
+    try:
+        values = [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--envs {text!r}: expected integers separated by commas") from None
+    if not values or any(v < 1 for v in values):
+        raise argparse.ArgumentTypeError(f"--envs {text!r}: expected integers ≥ 1")
+    return values
+
+
+def print_table(rows: list[dict[str, Any]]) -> None:
+    header = ("case", "envs", "median µs", "mean µs", "p90 µs", "median / blocking", "set-up s")
+    body = []
+    for r in rows:
+        if "error" in r:
+            body.append((r["label"], str(r["num_envs"]), "failed", "", "", "", ""))
+            continue
+        ratio = r.get("ratio_to_blocking")
+        body.append(
+            (
+                r["label"],
+                str(r["num_envs"]),
+                f"{r['median_us']:.1f}",
+                f"{r['mean_us']:.1f}",
+                f"{r['p90_us']:.1f}",
+                "" if ratio is None else f"{ratio:.2f}",
+                f"{r['setup_s']:.2f}",
+            )
+        )
+    widths = [max(len(h), *(len(b[i]) for b in body)) for i, h in enumerate(header)]
+
+    def line(cells: tuple[str, ...]) -> str:
+        return "  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(cells, widths)))
+
+    print(line(header))
+    print("  ".join("-" * w for w in widths))
+    for b in body:
+        print(line(b))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--envs", type=parse_envs, default=[2, 16], help="env counts, comma-separated (default 2,16)")
+    parser.add_argument("--steps", type=int, default=2000, help="timed vector steps per case (default 2000), after steps // 10 of warm-up")
+    parser.add_argument("--json", metavar="FILE", help="also write the rows as a JSON list to FILE")
+    parser.add_argument("--spin-us", type=int, default=2000, help="spin time of the vector-spin case, µs, on both ends (default 2000)")
+    parser.add_argument(
+        "--start-method",
+        choices=multiprocessing.get_all_start_methods(),
+        default="forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn",
+        help="multiprocessing start method of AsyncVectorEnv and SubprocVecEnv (default forkserver)",
+    )
+    parser.add_argument(
+        "--cases",
+        default=",".join(c.key for c in CASES),
+        help=f"cases to run, comma-separated (default all: {','.join(c.key for c in CASES)})",
+    )
+    args = parser.parse_args(argv)
+    if args.steps < 1:
+        parser.error("--steps must be ≥ 1")
+    if args.spin_us < 0:
+        parser.error("--spin-us must be ≥ 0")
+    known = {c.key: c for c in CASES}
+    wanted = [k.strip() for k in args.cases.split(",") if k.strip()]
+    unknown = [k for k in wanted if k not in known]
+    if unknown:
+        parser.error(f"unknown case(s) {unknown}; the cases are {list(known)}")
+    cases = [c for c in CASES if c.key in wanted]
+    if stable_baselines3 is None and any(c.needs_sb3 for c in cases):
+        print("stable-baselines3 is not installed: skipping the SB3 cases", file=sys.stderr)
+        cases = [c for c in cases if not c.needs_sb3]
+    warmup = args.steps // 10
+
+    versions = {
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "gymnasium": gymnasium.__version__,
+        "stable_baselines3": getattr(stable_baselines3, "__version__", None),
+        "tensiongym-server": str(tensiongym.find_server_binary()),
+    }
+    machine = {"nproc": os.cpu_count(), "cpu": cpu_model()}
+    print(
+        f"step overhead against --transport-only servers: {args.steps} timed steps after {warmup} of warm-up, "
+        f"envs {','.join(map(str, args.envs))}, spin {args.spin_us} µs, start method {args.start_method}"
+    )
+    print(f"machine: {machine['nproc']} CPUs, {machine['cpu']}; " + ", ".join(f"{k} {v}" for k, v in versions.items()))
+    print()
+
+    rows: list[dict[str, Any]] = []
+    started = time.perf_counter()
+    for num_envs in args.envs:
+        for case in cases:
+            print(f"  {case.key} × {num_envs} …", end=" ", flush=True)
+            try:
+                row = run_case(case, num_envs, args.steps, warmup, args.spin_us, args.start_method)
+            except Exception as e:
+                traceback.print_exc()
+                row = {"case": case.key, "label": case.label, "num_envs": num_envs, "error": f"{type(e).__name__}: {e}"}
+                print(f"failed: {row['error']}", flush=True)
+            else:
+                print(f"median {row['median_us']:.1f} µs (set-up {row['setup_s']:.2f} s)", flush=True)
+                if not row["observations_repeat_reset"]:
+                    print("    warning: the observations changed: is the server really --transport-only?", flush=True)
+            row.update(machine)
+            rows.append(row)
+    for row in rows:
+        base = next((r for r in rows if r["case"] == BASELINE and r["num_envs"] == row["num_envs"] and "error" not in r), None)
+        if "error" not in row and base is not None:
+            row["ratio_to_blocking"] = row["median_us"] / base["median_us"]
+        elif "error" not in row:
+            row["ratio_to_blocking"] = None
+    total = time.perf_counter() - started
+
+    print()
+    print_table(sorted(rows, key=lambda r: args.envs.index(r["num_envs"])))
+    print(f"\n(µs per vector step of all N envs; ratio: median over {BASELINE}'s median at the same N; total {total:.0f} s)")
+    if args.json:
+        for row in rows:
+            row["versions"] = versions
+        with open(args.json, "w") as f:
+            json.dump(rows, f, indent=2)
+            f.write("\n")
+        print(f"wrote {args.json}")
+    return 1 if any("error" in r for r in rows) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
