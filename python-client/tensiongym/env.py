@@ -127,7 +127,7 @@ class TensionerEnv(gym.Env[np.ndarray, np.ndarray]):
         if reply.metrics_mask[0]:
             info["episode_metrics"] = dict(zip(self._session.metric_names, reply.episode_metrics[0].tolist()))
         result = (observation, float(reply.rewards[0]), bool(reply.terminated[0]), bool(reply.truncated[0]), info)
-        self._session._stepper.release()
+        self._session.release()
         return result
 
     def render(self) -> np.ndarray | None:

@@ -99,7 +99,7 @@ class TensionerVecEnv(VecEnv):
             if reply.metrics_mask[i]:
                 info["episode_metrics"] = dict(zip(self.metric_names, reply.episode_metrics[i].tolist()))
             infos[i] = info
-        self._session._stepper.release()
+        self._session.release()
         return observations, rewards, dones, infos
 
     def close(self) -> None:

@@ -143,7 +143,7 @@ class BatchSession:
             if mask.shape != (self.num_envs,) or mask.dtype != np.bool_:
                 raise ValueError(f"reset_mask: shape {mask.shape}, dtype {mask.dtype}; expected ({self.num_envs},) bool")
             body["mask"] = mask.tolist()
-        self._stepper.release()
+        self.release()
         try:
             reply = self._connection().call(protocol.RESET, self.batch, body)
         except ServerRefused as e:
@@ -170,6 +170,10 @@ class BatchSession:
         array = self.check_actions(actions)
         self._connection()
         return self._stepper.step(array)
+
+    def release(self) -> None:
+        """Frees the last step reply's shared memory (its arrays go stale)."""
+        self._stepper.release()
 
     def _env_index(self, env: int) -> int:
         if not 0 <= env < self.num_envs:

@@ -171,7 +171,7 @@ class TensionerVectorEnv(gym.vector.VectorEnv):
         elif metrics is not None:
             infos["episode_metrics"], infos["_episode_metrics"] = metrics, ended
         if self.copy:
-            self._session._stepper.release()
+            self._session.release()
         return observations, rewards, terminated, truncated, infos
 
     def render(self) -> tuple[np.ndarray, ...] | None:
