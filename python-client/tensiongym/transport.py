@@ -18,6 +18,7 @@ from __future__ import annotations
 import ctypes
 import gc
 import json
+import math
 import time
 from typing import Any
 
@@ -227,6 +228,21 @@ class Connection:
             self.server.stop()
 
 
+_SECTION_TYPES = (np.float32, np.float64, np.bool_, np.bool_, np.float64, np.float32, np.float64, np.bool_, np.float64, np.bool_)
+
+
+def _layout(header: Any) -> tuple[tuple[int, int, Any, tuple[int, ...]], ...]:
+    """(start, end, dtype, shape) of each section of a reply with this
+    header, in ``protocol.SECTION_LAYOUT``'s order."""
+    n, o, i, m = header.num_envs, header.observation_len, header.info_len, header.metrics_len
+    shapes = ((n, o), (n,), (n,), (n,), (n, i), (n, o), (n, i), (n,), (n, m), (n,))
+    out = []
+    for k, (dtype, shape) in enumerate(zip(_SECTION_TYPES, shapes)):
+        start = header.offsets[k]
+        out.append((start, start + np.dtype(dtype).itemsize * math.prod(shape), dtype, shape))
+    return tuple(out)
+
+
 class StepReply:
     """One step reply's sections as read-only numpy arrays over shared
     memory, valid until the stepper's next step or release."""
@@ -234,27 +250,13 @@ class StepReply:
     __slots__ = ("observations", "rewards", "terminated", "truncated", "infos", "final_observations",
                  "final_infos", "final_mask", "episode_metrics", "metrics_mask")
 
-    def __init__(self, address: int, header: Any, length: int) -> None:
-        n, o, i, m = header.num_envs, header.observation_len, header.info_len, header.metrics_len
+    def __init__(self, address: int, length: int, layout: tuple[tuple[int, int, Any, tuple[int, ...]], ...]) -> None:
         raw = np.frombuffer((ctypes.c_uint8 * length).from_address(address), dtype=np.uint8)
         raw.flags.writeable = False
-        at = header.offsets
-
-        def section(k: int, dtype: type, shape: tuple[int, ...]) -> np.ndarray:
-            count = int(np.prod(shape))
-            size = np.dtype(dtype).itemsize * count
-            return raw[at[k]:at[k] + size].view(dtype).reshape(shape)
-
-        self.observations = section(0, np.float32, (n, o))
-        self.rewards = section(1, np.float64, (n,))
-        self.terminated = section(2, np.bool_, (n,))
-        self.truncated = section(3, np.bool_, (n,))
-        self.infos = section(4, np.float64, (n, i))
-        self.final_observations = section(5, np.float32, (n, o))
-        self.final_infos = section(6, np.float64, (n, i))
-        self.final_mask = section(7, np.bool_, (n,))
-        self.episode_metrics = section(8, np.float64, (n, m))
-        self.metrics_mask = section(9, np.bool_, (n,))
+        (self.observations, self.rewards, self.terminated, self.truncated, self.infos, self.final_observations,
+         self.final_infos, self.final_mask, self.episode_metrics, self.metrics_mask) = (
+            raw[start:end].view(dtype).reshape(shape) for start, end, dtype, shape in layout
+        )
 
 
 class Stepper:
@@ -279,6 +281,7 @@ class Stepper:
         )
         self._seq = 0
         self._held: tuple[Any, Any] | None = None
+        self._layouts: dict[tuple[int, ...], tuple[tuple[int, int, Any, tuple[int, ...]], ...]] = {}
 
     def step(self, actions: np.ndarray) -> StepReply:
         """Sends ``actions`` (float32, num_envs × 2, C-contiguous) and waits
@@ -312,7 +315,15 @@ class Stepper:
         if reply_header.seq != self._seq:
             self.release()
             raise ServerGone(f"step reply {reply_header.seq} to request {self._seq}: the stream is out of order")
-        return StepReply(response.payload_ptr, reply_header, length)
+        key = (reply_header.num_envs, reply_header.observation_len, reply_header.info_len,
+               reply_header.metrics_len, *reply_header.offsets)
+        layout = self._layouts.get(key)
+        if layout is None:
+            layout = self._layouts[key] = _layout(reply_header)
+        if length < layout[-1][1]:
+            self.release()
+            raise ServerGone(f"a step reply of {length} bytes is shorter than its layout ({layout[-1][1]})")
+        return StepReply(response.payload_ptr, length, layout)
 
     def release(self) -> None:
         """Frees the last reply's shared memory (its arrays go stale)."""

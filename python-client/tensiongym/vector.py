@@ -103,17 +103,18 @@ class TensionerVectorEnv(gym.vector.VectorEnv):
         self.info_columns = self._session.info_names
         self.metric_names = self._session.metric_names
         self._all = np.ones(self.num_envs, dtype=np.bool_)
+        self._all.flags.writeable = False
+        self._mask_names = {id(names): [f"_{n}" for n in names] for names in (self.info_columns, self.metric_names)}
 
     @property
     def autoreset_mode(self) -> AutoresetMode:
         return self.metadata["autoreset_mode"]
 
     def _columns(self, rows: np.ndarray, names: list[str], mask: np.ndarray) -> dict[str, Any]:
-        table = np.array(rows, dtype=np.float64, copy=True)
-        out: dict[str, Any] = {}
-        for j, name in enumerate(names):
-            out[name] = table[:, j]
-            out[f"_{name}"] = mask
+        """``{name: column, "_name": mask}`` over a copy of ``rows``."""
+        columns = np.array(rows, dtype=np.float64, copy=True).T
+        out = dict(zip(names, columns))
+        out.update(dict.fromkeys(self._mask_names[id(names)], mask))
         return out
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
