@@ -94,6 +94,11 @@ pub struct Scenario {
     pub end_x: f64,
     /// … or after this long (s).
     pub duration: f64,
+    /// Episode metrics count the samples taken with the centre of mass at
+    /// or past this x (m) and short of `end_x` (see [`Scenario::measures`]):
+    /// the rough section of an ISO 8608 road, not its flat run-up; −∞ on
+    /// the other roads.
+    pub measure_from_x: f64,
     /// The speed schedule.
     pub speed: SpeedSchedule,
 }
@@ -102,6 +107,16 @@ pub struct Scenario {
 /// metres are flat, and the track's rear end (5.5 m behind the centre of
 /// mass at most) stays on them.
 const START_X: f64 = 10.0;
+
+impl Scenario {
+    /// Whether a sample with the centre of mass at `x` (m) counts in the
+    /// episode metrics: on the measured stretch, `measure_from_x` ≤ x <
+    /// `end_x`. The env and the bench harness both use this, so that an
+    /// episode is measured on the same samples however it is stepped.
+    pub fn measures(&self, x: f64) -> bool {
+        x >= self.measure_from_x && x < self.end_x
+    }
+}
 
 impl ScenarioSpec {
     /// The paper's obstacle scenario.
@@ -155,6 +170,7 @@ impl ScenarioSpec {
                     start_x: START_X,
                     end_x: f64::INFINITY,
                     duration,
+                    measure_from_x: f64::NEG_INFINITY,
                     speed: schedule,
                 })
             }
@@ -171,6 +187,7 @@ impl ScenarioSpec {
                     start_x: START_X,
                     end_x: f64::INFINITY,
                     duration,
+                    measure_from_x: f64::NEG_INFINITY,
                     speed: schedule,
                 })
             }
@@ -216,6 +233,7 @@ impl ScenarioSpec {
                     duration: (end_x - START_X) / schedule.target
                         + schedule.target / schedule.acceleration
                         + 5.0,
+                    measure_from_x: lead_in,
                     speed: schedule,
                 })
             }

@@ -368,10 +368,11 @@ fn randomised_statics_settle_each_draw() {
 #[test]
 fn the_last_step_carries_the_episodes_metrics() {
     let mut env = Env::valve_mode(flat(0.2)).unwrap();
-    env.reset(Some(2), &ResetOptions::default()).unwrap();
+    let (_, start) = env.reset(Some(2), &ResetOptions::default()).unwrap();
     let names = env_core::metrics::metric_names();
-    let mut errors = [Vec::new(), Vec::new()];
-    let mut peak_idler_left = f64::NEG_INFINITY;
+    // The reset's sample counts too, as in the bench harness.
+    let mut errors = start.envelope_error.map(|e| vec![e]);
+    let mut peak_idler_left = start.span_tensions[0][4];
     loop {
         let (_, t) = env.step(&[0.4, 0.4]).unwrap();
         for (e, side) in errors.iter_mut().zip(t.info.envelope_error) {
@@ -385,7 +386,7 @@ fn the_last_step_carries_the_episodes_metrics() {
         let metrics = t.episode_metrics.expect("metrics on the last step");
         assert_eq!(metrics.len(), names.len());
         let get = |key: &str| metrics[names.iter().position(|n| n == key).unwrap()];
-        // Recomputed from the step infos: one sample per agent step.
+        // Recomputed from the infos: the reset's sample and one per agent step.
         for (side, e) in ["left", "right"].iter().zip(&errors) {
             let rms = (e.iter().map(|x| x * x).sum::<f64>() / e.len() as f64).sqrt();
             let max = e.iter().fold(0.0f64, |m, x| m.max(x.abs()));

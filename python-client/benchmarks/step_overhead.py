@@ -24,17 +24,25 @@ Cases, each at every env count of ``--envs``:
 
 Each (case, N) gets a fresh transport-only server of its own (so no case
 sees another's clients or batches; the subprocess cases stay within the
-server's 16 control clients), a small flat scenario (``{"kind": "flat",
+server's 16 control clients), created only once the server's log says it
+is serving, a small flat scenario (``{"kind": "flat",
 "speed_kmh": 20, "duration": 1000.0}``, ``action_mode="valve"``; the
 episodes never end under ``--transport-only``), one reset, ``--steps // 10``
 untimed warm-up steps and ``--steps`` timed steps with a fixed float32 zero
 action array. Reported per case and N: median, mean and 90th percentile µs
 per vector step, the median over ``vector-blocking``'s median at the same N,
-and the set-up time (creation and reset, not in the step times). The
-subprocess cases use the ``--start-method`` context (default
-``forkserver``, SB3's own default: the fork server preloads this script's
-imports, so each worker starts quickly, and no iceoryx2 object is ever
-forked). The SB3 cases are skipped if stable-baselines3 is missing.
+and the set-up time (server start, env creation and reset; not in the
+step times). The subprocess cases use the ``--start-method`` context
+(default ``forkserver``, SB3's own default: the workers fork from a clean
+server process, so no iceoryx2 object is ever forked; the script preloads
+numpy, gymnasium, tensiongym and SB3 into it, so that each worker starts
+in well under a second instead of importing torch again). The SB3 cases
+are skipped if stable-baselines3 is missing.
+
+Every env gets ``timeout=--timeout`` (10 s): a spinning server can miss a
+request's wake-up and then never answer it, so a stalled try fails after
+10 s rather than 120, is reported (in the table's "failed tries" column,
+after the table and in the JSON) and is run again, up to ``--attempts``.
 
 Run, from the repository root, after ``cargo build --release -p
 env-server`` (the server binary is found as ``tensiongym.PrivateServer``
@@ -66,8 +74,7 @@ import numpy as np
 
 import tensiongym
 
-# Imported here, not in the cases, so that the fork server (which imports
-# this script) preloads them and the SB3 workers need not import torch each.
+# The SB3 cases need the `sb3` extra; without it they are skipped.
 try:
     import stable_baselines3
     from stable_baselines3.common.vec_env import SubprocVecEnv
@@ -128,15 +135,19 @@ class Bench:
         self.env.close()
 
 
-def make_bench(case: Case, num_envs: int, server: str, spin_us: int, start_method: str) -> Bench:
+def make_bench(case: Case, num_envs: int, server: str, spin_us: int, start_method: str, timeout: float) -> Bench:
     """The vector env of ``case`` with ``num_envs`` envs on ``server``."""
     if case.key in ("vector-blocking", "vector-spin"):
         env = tensiongym.TensionerVectorEnv(
-            num_envs=num_envs, server=server, spin_us=spin_us if case.key == "vector-spin" else 0, **CONFIG
+            num_envs=num_envs,
+            server=server,
+            timeout=timeout,
+            spin_us=spin_us if case.key == "vector-spin" else 0,
+            **CONFIG,
         )
         return Bench(env, num_envs, env.action_space.shape, gym_api=True)
     # The env fns are pickled into the subprocesses: a partial of the class.
-    env_fn = functools.partial(tensiongym.TensionerEnv, server=server, **CONFIG)
+    env_fn = functools.partial(tensiongym.TensionerEnv, server=server, timeout=timeout, **CONFIG)
     if case.key == "gym-async":
         env = gymnasium.vector.AsyncVectorEnv([env_fn] * num_envs, context=start_method)
         return Bench(env, num_envs, env.action_space.shape, gym_api=True)
@@ -144,36 +155,69 @@ def make_bench(case: Case, num_envs: int, server: str, spin_us: int, start_metho
         env = SubprocVecEnv([env_fn] * num_envs, start_method=start_method)
         return Bench(env, num_envs, (num_envs, *env.action_space.shape), gym_api=False)
     if case.key == "sb3-vecenv":
-        env = tensiongym.sb3.TensionerVecEnv(num_envs=num_envs, server=server, **CONFIG)
+        env = tensiongym.sb3.TensionerVecEnv(num_envs=num_envs, server=server, timeout=timeout, **CONFIG)
         return Bench(env, num_envs, (num_envs, *env.action_space.shape), gym_api=False)
     raise ValueError(f"unknown case {case.key!r}")
 
 
-def run_case(case: Case, num_envs: int, steps: int, warmup: int, spin_us: int, start_method: str) -> dict[str, Any]:
+def wait_ready(server: tensiongym.PrivateServer, timeout: float) -> None:
+    """Waits for the server's "serving" log line, printed once its request
+    listener is up: a request sent before that loses its wake-up and the
+    server never answers it."""
+    started = time.monotonic()
+    while "tensiongym-server: serving" not in server.log_tail():
+        if not server.alive():
+            raise RuntimeError(f"the server exited at start:\n{server.log_tail()}")
+        if time.monotonic() - started > timeout:
+            raise RuntimeError(f"the server did not report serving within {timeout} s:\n{server.log_tail()}")
+        time.sleep(0.005)
+
+
+def run_case(
+    case: Case, num_envs: int, steps: int, warmup: int, spin_us: int, start_method: str, timeout: float
+) -> dict[str, Any]:
     """Times one case at one env count on a fresh transport-only server."""
     started = time.perf_counter()
     server = tensiongym.PrivateServer(spin_us=spin_us if case.key == "vector-spin" else 0, transport_only=True)
     bench = None
+    ok = False
+    phase, i = "the server's start", 0
     try:
-        bench = make_bench(case, num_envs, server.name, spin_us, start_method)
+        wait_ready(server, timeout)
+        phase = "the env's creation"
+        bench = make_bench(case, num_envs, server.name, spin_us, start_method, timeout)
+        phase = "the reset"
         reset_observations = bench.reset()
         setup = time.perf_counter() - started
         step = bench.step
-        for _ in range(warmup):
+        phase = "warm-up step"
+        for i in range(warmup):
             step()
         times = np.empty(steps, dtype=np.float64)
         clock = time.perf_counter
+        phase = "timed step"
         for i in range(steps):
             t0 = clock()
             step()
             times[i] = clock() - t0
+        phase, i = "the last step", 0
         last = np.asarray(step())
         if not server.alive():
             raise RuntimeError(f"the server died during the case:\n{server.log_tail()}")
+        ok = True
+    except Exception as e:
+        if hasattr(e, "add_note"):  # Python ≥ 3.11
+            e.add_note(f"in {phase} {i + 1}" if phase.endswith(" step") else f"in {phase}")
+        raise
     finally:
         try:
             if bench is not None:
                 bench.close()
+        except Exception as e:
+            if ok:
+                raise
+            # Do not hide the error that brought us here.
+            print(f"(closing after the failure failed too: {type(e).__name__}: {e})", file=sys.stderr)
         finally:
             server.stop()
     us = times * 1e6
@@ -218,11 +262,11 @@ def parse_envs(text: str) -> list[int]:
 
 
 def print_table(rows: list[dict[str, Any]]) -> None:
-    header = ("case", "envs", "median µs", "mean µs", "p90 µs", "median / blocking", "set-up s")
+    header = ("case", "envs", "median µs", "mean µs", "p90 µs", "median / blocking", "set-up s", "failed tries")
     body = []
     for r in rows:
         if "error" in r:
-            body.append((r["label"], str(r["num_envs"]), "failed", "", "", "", ""))
+            body.append((r["label"], str(r["num_envs"]), "failed", "", "", "", "", str(len(r["failed_attempts"]))))
             continue
         ratio = r.get("ratio_to_blocking")
         body.append(
@@ -234,6 +278,7 @@ def print_table(rows: list[dict[str, Any]]) -> None:
                 f"{r['p90_us']:.1f}",
                 "" if ratio is None else f"{ratio:.2f}",
                 f"{r['setup_s']:.2f}",
+                str(len(r["failed_attempts"])),
             )
         )
     widths = [max(len(h), *(len(b[i]) for b in body)) for i, h in enumerate(header)]
@@ -260,6 +305,18 @@ def main(argv: list[str] | None = None) -> int:
         help="multiprocessing start method of AsyncVectorEnv and SubprocVecEnv (default forkserver)",
     )
     parser.add_argument(
+        "--timeout",
+        type=float,
+        default=10.0,
+        help="the envs' reply timeout, s (default 10: a stalled step fails the attempt quickly)",
+    )
+    parser.add_argument(
+        "--attempts",
+        type=int,
+        default=3,
+        help="tries per case and env count; a failed try (e.g. a stalled reply) is reported and run again (default 3)",
+    )
+    parser.add_argument(
         "--cases",
         default=",".join(c.key for c in CASES),
         help=f"cases to run, comma-separated (default all: {','.join(c.key for c in CASES)})",
@@ -269,6 +326,10 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--steps must be ≥ 1")
     if args.spin_us < 0:
         parser.error("--spin-us must be ≥ 0")
+    if args.timeout <= 0:
+        parser.error("--timeout must be > 0")
+    if args.attempts < 1:
+        parser.error("--attempts must be ≥ 1")
     known = {c.key: c for c in CASES}
     wanted = [k.strip() for k in args.cases.split(",") if k.strip()]
     unknown = [k for k in wanted if k not in known]
@@ -279,6 +340,14 @@ def main(argv: list[str] | None = None) -> int:
         print("stable-baselines3 is not installed: skipping the SB3 cases", file=sys.stderr)
         cases = [c for c in cases if not c.needs_sb3]
     warmup = args.steps // 10
+    if args.start_method == "forkserver":
+        # Python 3.11's fork server does not preload __main__ (so every
+        # worker would import torch again, ~2 s each here): preload what
+        # the workers need by name instead.
+        preload = ["numpy", "gymnasium.vector.async_vector_env", "tensiongym"]
+        if stable_baselines3 is not None:
+            preload.append("stable_baselines3.common.vec_env.subproc_vec_env")
+        multiprocessing.set_forkserver_preload(preload)
 
     versions = {
         "python": platform.python_version(),
@@ -299,17 +368,26 @@ def main(argv: list[str] | None = None) -> int:
     started = time.perf_counter()
     for num_envs in args.envs:
         for case in cases:
-            print(f"  {case.key} × {num_envs} …", end=" ", flush=True)
-            try:
-                row = run_case(case, num_envs, args.steps, warmup, args.spin_us, args.start_method)
-            except Exception as e:
-                traceback.print_exc()
-                row = {"case": case.key, "label": case.label, "num_envs": num_envs, "error": f"{type(e).__name__}: {e}"}
-                print(f"failed: {row['error']}", flush=True)
-            else:
+            failures: list[str] = []
+            row: dict[str, Any] | None = None
+            for attempt in range(1, args.attempts + 1):
+                print(f"  {case.key} × {num_envs}, try {attempt} …", end=" ", flush=True)
+                try:
+                    row = run_case(case, num_envs, args.steps, warmup, args.spin_us, args.start_method, args.timeout)
+                except Exception as e:
+                    notes = "; ".join(getattr(e, "__notes__", []))
+                    failures.append(f"{type(e).__name__}: {e}".strip() + (f" ({notes})" if notes else ""))
+                    print(f"FAILED: {failures[-1]}", flush=True)
+                    if args.attempts == 1 or attempt == args.attempts:
+                        traceback.print_exc()
+                    continue
                 print(f"median {row['median_us']:.1f} µs (set-up {row['setup_s']:.2f} s)", flush=True)
                 if not row["observations_repeat_reset"]:
                     print("    warning: the observations changed: is the server really --transport-only?", flush=True)
+                break
+            if row is None:
+                row = {"case": case.key, "label": case.label, "num_envs": num_envs, "error": failures[-1]}
+            row["failed_attempts"] = failures
             row.update(machine)
             rows.append(row)
     for row in rows:
@@ -321,8 +399,11 @@ def main(argv: list[str] | None = None) -> int:
     total = time.perf_counter() - started
 
     print()
-    print_table(sorted(rows, key=lambda r: args.envs.index(r["num_envs"])))
+    print_table(rows)
     print(f"\n(µs per vector step of all N envs; ratio: median over {BASELINE}'s median at the same N; total {total:.0f} s)")
+    for row in rows:
+        for failure in row["failed_attempts"]:
+            print(f"failed try of {row['case']} × {row['num_envs']}: {failure}")
     if args.json:
         for row in rows:
             row["versions"] = versions

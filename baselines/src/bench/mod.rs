@@ -351,10 +351,6 @@ pub fn run_job_with(
     let params = job.variant.apply(settings.params.clone());
     let vehicle = Arc::new(Vehicle::new(params).map_err(|e| fail(e.to_string()))?);
     let scenario = spec.build().map_err(|e| fail(e.to_string()))?;
-    let window_x = match job.scenario {
-        ScenarioKind::Obstacles | ScenarioKind::Flat | ScenarioKind::Parked => f64::NEG_INFINITY,
-        ScenarioKind::ClassD(_) => scenario.end_x - settings.length,
-    };
     let mut run = Run::start(vehicle, scenario).map_err(|e| fail(e.to_string()))?;
     let h = settings.params.integration.step;
     let per_sample = (SAMPLE / h).round().max(1.0) as u64;
@@ -365,7 +361,7 @@ pub fn run_job_with(
     loop {
         if steps.is_multiple_of(per_sample) {
             let m = run.measure();
-            if m.x >= window_x {
+            if run.scenario().measures(m.x) {
                 metrics.record(&m);
                 if let Some(s) = series.as_mut() {
                     s.push(run.sim().time(), &m);

@@ -451,6 +451,9 @@ impl Env {
             metrics: EpisodeMetrics::new(self.config.control_period),
         };
         let m = episode.run.measure();
+        if episode.run.scenario().measures(m.x) {
+            episode.metrics.record(&m);
+        }
         episode.spool = [m.sides[0].spool, m.sides[1].spool];
         self.episode = Some(episode);
         let invalid = self.observe(&m, obs);
@@ -676,7 +679,11 @@ impl Env {
         }
         episode.steps += 1;
         let m = episode.run.measure();
-        episode.metrics.record(&m);
+        // As the bench harness does: every sample on the measured stretch,
+        // none of a state gone non-finite.
+        if !non_finite && episode.run.scenario().measures(m.x) {
+            episode.metrics.record(&m);
+        }
         let spool = [m.sides[0].spool, m.sides[1].spool];
         let terms = RewardTerms::new(&config.reward, &m, spool, episode.spool, spool_max);
         episode.spool = spool;
