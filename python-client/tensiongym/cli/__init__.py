@@ -1,0 +1,24 @@
+"""The ``tensiongym`` command line: ``tensiongym train`` (more to come)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from . import train
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="tensiongym", description="Train tensioner policies on tensiongym-server.")
+    commands = parser.add_subparsers(dest="command", required=True)
+    train.add_parser(commands)
+    args = parser.parse_args(argv)
+    try:
+        return args.run(args)
+    except (ValueError, FileNotFoundError) as e:
+        print(f"tensiongym {args.command}: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
