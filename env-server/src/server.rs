@@ -112,6 +112,26 @@ pub fn run(settings: Settings) -> anyhow::Result<()> {
     let service_name = |s: String| -> anyhow::Result<ServiceName> {
         ServiceName::new(&s).map_err(|e| anyhow!("invalid service name {s:?}: {e:?}"))
     };
+    // The events first: a client that finds the control service must find
+    // the request listener too, or its first notification is lost.
+    let requests = node
+        .service_builder(&service_name(protocol::request_event(&name))?)
+        .event()
+        .open_or_create()
+        .map_err(|e| anyhow!("cannot open the request event: {e:?}"))?;
+    let listener = requests
+        .listener_builder()
+        .create()
+        .map_err(|e| anyhow!("cannot listen for requests: {e:?}"))?;
+    let responses = node
+        .service_builder(&service_name(protocol::response_event(&name))?)
+        .event()
+        .open_or_create()
+        .map_err(|e| anyhow!("cannot open the response event: {e:?}"))?;
+    let notifier = responses
+        .notifier_builder()
+        .create()
+        .map_err(|e| anyhow!("cannot notify responses: {e:?}"))?;
     let control = node
         .service_builder(&service_name(protocol::control_service(&name))?)
         .request_response::<[u8], [u8]>()
@@ -138,24 +158,6 @@ pub fn run(settings: Settings) -> anyhow::Result<()> {
         .allocation_strategy(AllocationStrategy::PowerOfTwo)
         .create()
         .map_err(|e| anyhow!("cannot create the control server: {e:?}"))?;
-    let requests = node
-        .service_builder(&service_name(protocol::request_event(&name))?)
-        .event()
-        .open_or_create()
-        .map_err(|e| anyhow!("cannot open the request event: {e:?}"))?;
-    let listener = requests
-        .listener_builder()
-        .create()
-        .map_err(|e| anyhow!("cannot listen for requests: {e:?}"))?;
-    let responses = node
-        .service_builder(&service_name(protocol::response_event(&name))?)
-        .event()
-        .open_or_create()
-        .map_err(|e| anyhow!("cannot open the response event: {e:?}"))?;
-    let notifier = responses
-        .notifier_builder()
-        .create()
-        .map_err(|e| anyhow!("cannot notify responses: {e:?}"))?;
     let waitset = WaitSetBuilder::new()
         .create::<ipc::Service>()
         .map_err(|e| anyhow!("cannot create the wait set: {e:?}"))?;
@@ -206,12 +208,24 @@ pub fn run(settings: Settings) -> anyhow::Result<()> {
                 }
             }
             if !spin.is_zero() {
+                // Drain, then look once more: a request that came after the
+                // last pass has its notification drained here.
                 let _ = listener.try_wait(|_| {});
+                if let Err(e) = state.serve(&node, &control_server, &notifier) {
+                    failure = Some(e);
+                    return CallbackProgression::Stop;
+                }
             }
         }
         if id.has_event_from(&tick) {
             housekeep(&mut state);
             housekept = Instant::now();
+            // A safety net: nothing waits longer than a tick, whatever
+            // happened to its notification.
+            if let Err(e) = state.serve(&node, &control_server, &notifier) {
+                failure = Some(e);
+                return CallbackProgression::Stop;
+            }
         }
         CallbackProgression::Continue
     });

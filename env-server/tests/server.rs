@@ -288,7 +288,8 @@ fn a_spinning_transport_only_server_answers_with_the_reset_state() {
     let name = format!("tensiongym-test-{}-s", std::process::id());
     let server = Server::start_with(&name, &["--spin-us", "200", "--transport-only"]);
     let mut c = connect(&name);
-    c.set_spin(Duration::from_micros(200));
+    c.set_spin(Duration::from_micros(50));
+    c.set_timeout(Duration::from_secs(5));
     let spec = c
         .call(
             Command::Create,
@@ -300,9 +301,13 @@ fn a_spinning_transport_only_server_answers_with_the_reset_state() {
     let reset = c.call(Command::Reset, batch, &json!({"seed": 4})).unwrap();
     let observations: Vec<f32> = serde_json::from_value(reset["observations"].clone()).unwrap();
     let mut stepper = c.stepper(batch).unwrap();
-    for _ in 0..50 {
+    // Pauses around the server's spin time make it leave its spin loop
+    // again and again, just as requests arrive: a wake-up lost there would
+    // end this loop in a timeout.
+    for k in 0..2000u64 {
         let (h, body) = stepper.step(&[0.3; 6]).unwrap();
         assert_eq!(section(&h, &body, 0), f32_bytes(&observations));
+        std::thread::sleep(Duration::from_micros(150 + 17 * (k % 7)));
     }
     let e = refusal(stepper.step(&[0.3; 5]));
     assert!(e.contains("actions have 5 values"), "{e}");

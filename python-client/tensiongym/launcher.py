@@ -68,16 +68,22 @@ class PrivateServer:
             answer; 0 blocks at once).
         transport_only: the server's ``--transport-only`` (no physics; for
             measuring the transport).
+        max_clients: the server's ``--max-clients``: connections (one per
+            env, vector env or process) it admits at once.
     """
 
-    def __init__(self, binary: Path | None = None, *, spin_us: int = 0, transport_only: bool = False) -> None:
+    def __init__(
+        self, binary: Path | None = None, *, spin_us: int = 0, transport_only: bool = False, max_clients: int = 16
+    ) -> None:
         if spin_us < 0:
             raise ValueError(f"spin_us = {spin_us}: must be ≥ 0")
+        if max_clients < 1:
+            raise ValueError(f"max_clients = {max_clients}: must be ≥ 1")
         self.binary = binary or find_server_binary()
         self.name = f"tensiongym-py-{os.getpid()}-{secrets.token_hex(4)}"
         log = tempfile.NamedTemporaryFile(prefix=f"{self.name}-", suffix=".log", delete=False)
         self.log_path = Path(log.name)
-        args = [str(self.binary), "--name", self.name, "--spin-us", str(spin_us)]
+        args = [str(self.binary), "--name", self.name, "--spin-us", str(spin_us), "--max-clients", str(max_clients)]
         if transport_only:
             args.append("--transport-only")
         self.process = subprocess.Popen(

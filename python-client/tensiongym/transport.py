@@ -98,12 +98,18 @@ class Connection:
                     raise ServerNotFound(f"no tensiongym-server serves {self.name!r} (waited {wait} s): {e}") from None
                 time.sleep(0.02)
         self._control_service = service
-        self._control = (
-            service.client_builder()
-            .initial_max_slice_len(4096)
-            .allocation_strategy(iox2.AllocationStrategy.PowerOfTwo)
-            .create()
-        )
+        try:
+            self._control = (
+                service.client_builder()
+                .initial_max_slice_len(4096)
+                .allocation_strategy(iox2.AllocationStrategy.PowerOfTwo)
+                .create()
+            )
+        except iox2.ClientCreateError as e:
+            raise ServerRefused(
+                f"the tensiongym-server {self.name!r} admits no more clients ({e}); "
+                "start it with a larger --max-clients"
+            ) from None
 
         def event(name: str) -> Any:
             return self.node.service_builder(_service(name)).event().open_or_create()

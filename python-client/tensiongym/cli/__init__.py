@@ -1,21 +1,22 @@
-"""The ``tensiongym`` command line: ``tensiongym train`` (more to come)."""
+"""The ``tensiongym`` command line: ``tensiongym train`` and ``tensiongym bench``."""
 
 from __future__ import annotations
 
 import argparse
 import sys
 
-from . import train
+from . import bench, train
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="tensiongym", description="Train tensioner policies on tensiongym-server.")
+    parser = argparse.ArgumentParser(prog="tensiongym", description="Train tensioner policies on tensiongym-server and benchmark them against the envelope PID.")
     commands = parser.add_subparsers(dest="command", required=True)
     train.add_parser(commands)
+    bench.add_parser(commands)
     args = parser.parse_args(argv)
     try:
         return args.run(args)
-    except (ValueError, FileNotFoundError) as e:
+    except (ValueError, FileNotFoundError, RuntimeError) as e:
         print(f"tensiongym {args.command}: error: {e}", file=sys.stderr)
         return 2
 

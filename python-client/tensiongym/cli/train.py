@@ -137,6 +137,7 @@ def run(args: argparse.Namespace) -> int:
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
 
+    from ..launcher import PrivateServer
     from ..sb3 import TensionerVecEnv
 
     torch.set_num_threads(1)  # the physics needs the cores more than a small MLP
@@ -144,11 +145,17 @@ def run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     (out / "config.json").write_text(json.dumps(config, indent=2) + "\n")
     (out / "command.txt").write_text(shlex.join(["tensiongym", *sys.argv[1:]]) + "\n")
-    common = {"server": args.server, "threads": args.threads, "config": config}
-    train_env = TensionerVecEnv(args.num_envs, **common)
-    eval_env = TensionerVecEnv(args.eval_episodes, **common)
-    pid_env = TensionerVecEnv(args.eval_episodes, **{**common, "config": {**config, "action_mode": "residual"}})
+    # One server for the training, evaluation and PID batches.
+    private = PrivateServer() if args.server is None else None
+    common = {"server": private.name if private else args.server, "threads": args.threads, "config": config}
+    envs_made: list[Any] = []
     try:
+        train_env = TensionerVecEnv(args.num_envs, **common)
+        envs_made.append(train_env)
+        eval_env = TensionerVecEnv(args.eval_episodes, **common)
+        envs_made.append(eval_env)
+        pid_env = TensionerVecEnv(args.eval_episodes, **{**common, "config": {**config, "action_mode": "residual"}})
+        envs_made.append(pid_env)
         train_env.seed(args.seed)
         monitored = VecMonitor(train_env, str(out / "monitor.csv"))
         algo = {"ppo": PPO, "sac": SAC}[args.algo]
@@ -206,6 +213,8 @@ def run(args: argparse.Namespace) -> int:
         _plot(out)
         print(f"wrote {out}/model.zip, vecnormalize.pkl, evaluations.csv, training_curve.png")
     finally:
-        for env in (train_env, eval_env, pid_env):
+        for env in envs_made:
             env.close()
+        if private is not None:
+            private.stop()
     return 0

@@ -1,0 +1,109 @@
+"""`tensiongym train` and `tensiongym bench` end to end: a tiny training run
+gives a loadable model with its statistics and logs, the bench measures it
+next to the controllers with every metric and figure, the envelope PID's
+numbers equal `tensiongym-sim bench`'s, and bad arguments fail clearly."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+# The console script the package installs, beside this interpreter.
+CLI = [str(Path(sys.executable).parent / "tensiongym")]
+
+
+def tensiongym(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([*CLI, *args], capture_output=True, text=True, timeout=900)
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("train")
+    done = tensiongym("train", "--timesteps", "512", "--num-envs", "2", "--scenario", "flat", "--eval-every", "256",
+                      "--checkpoint-every", "256", "--eval-episodes", "2", "--seed", "3", "--out", str(out),
+                      "--no-progress")
+    assert done.returncode == 0, done.stderr
+    return out
+
+
+def test_train_writes_a_loadable_model_its_statistics_and_logs(trained):
+    import pickle
+
+    from stable_baselines3 import PPO
+
+    for name in ("model.zip", "vecnormalize.pkl", "best_model.zip", "checkpoint.zip", "config.json",
+                 "command.txt", "monitor.csv", "evaluations.csv", "training_curve.png"):
+        assert (trained / name).is_file(), name
+    assert any((trained / "tb").rglob("events.out.tfevents.*")), "TensorBoard logs"
+    model = PPO.load(trained / "model.zip", device="cpu")
+    assert model.observation_space.shape == (48,)
+    with (trained / "vecnormalize.pkl").open("rb") as f:
+        stats = pickle.load(f)
+    assert stats.obs_rms.mean.shape == (48,) and stats.obs_rms.count > 512
+    rows = list(csv.DictReader((trained / "evaluations.csv").open()))
+    assert [int(r["timesteps"]) for r in rows] == [256, 512]
+    assert all(float(r["pid_L_err_rms_mm"]) > 0 for r in rows)
+    assert json.loads((trained / "config.json").read_text())["action_mode"] == "residual"
+
+
+def test_train_resumes_from_its_checkpoint(trained, tmp_path):
+    import shutil
+
+    out = tmp_path / "resumed"
+    shutil.copytree(trained, out)
+    done = tensiongym("train", "--resume", "--timesteps", "256", "--num-envs", "2", "--scenario", "flat",
+                      "--eval-every", "256", "--checkpoint-every", "256", "--eval-episodes", "2", "--out", str(out),
+                      "--no-progress")
+    assert done.returncode == 0, done.stderr
+    rows = list(csv.DictReader((out / "evaluations.csv").open()))
+    # PPO collects whole rollouts (256 steps × 2 envs), so 256 more steps
+    # are one more rollout of 512; the count goes on from the checkpoint's.
+    assert [int(r["timesteps"]) for r in rows] == [256, 512, 768, 1024]
+
+
+def test_bench_measures_a_policy_like_the_controllers(trained, tmp_path, sim):
+    out = tmp_path / "bench"
+    done = tensiongym("bench", "--policy", str(trained / "model.zip"), "--controllers", "envelope-pid",
+                      "--scenarios", "obstacles,d20", "--seeds", "2..2", "--length", "30", "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    assert "RMS|L-L0| mm" in done.stdout
+    table = json.loads((out / "metrics.json").read_text())
+    policy = [r for r in table["rows"] if r["controller"] == trained.name]
+    pid = [r for r in table["rows"] if r["controller"] == "envelope-pid"]
+    assert {r["scenario"] for r in policy} == {"obstacles", "d20"}
+    assert set(policy[0]) == set(pid[0]), "the same schema for a policy and a controller"
+    for name in ("L_of_t_obstacles.png", "span_tensions_obstacles.png", "L_distributions.png", "ride.png",
+                 "metrics.csv"):
+        assert (out / name).is_file(), name
+    # The PID's rows are tensiongym-sim bench's for the same scenario and seed.
+    direct = tmp_path / "direct"
+    ran = subprocess.run([str(sim), "bench", "--controllers", "envelope-pid", "--scenarios", "obstacles,d20",
+                          "--seeds", "2..2", "--length", "30", "--out", str(direct)], capture_output=True, text=True)
+    assert ran.returncode == 0, ran.stderr
+    reference = {(r["scenario"], r["seed"]): r for r in json.loads((direct / "metrics.json").read_text())["rows"]}
+    for row in pid:
+        ref = reference[(row["scenario"], row["seed"])]
+        assert {k: v for k, v in row.items() if "seconds" not in k} == {k: v for k, v in ref.items() if "seconds" not in k}
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["bench", "--policy", "/nonexistent/model.zip", "--out", "X"], "no such file"),
+        (["bench", "--controllers", "envelope-pid", "--scenarios", "moon", "--out", "X"], "unknown scenario 'moon'"),
+        (["bench", "--controllers", "pidx", "--out", "X"], "unknown controller"),
+        (["train", "--num-envs", "0", "--out", "X"], "--num-envs = 0"),
+        (["train", "--num-envs", "100000", "--timesteps", "10", "--out", "X"], "num_envs = 100000"),
+        (["train", "--scenario", "d900", "--out", "X"], "speed must be in"),
+    ],
+)
+def test_bad_arguments_fail_clearly(args, message, tmp_path):
+    args = [str(tmp_path / "out") if a == "X" else a for a in args]
+    done = tensiongym(*args)
+    assert done.returncode != 0
+    assert message in done.stderr, done.stderr
