@@ -315,3 +315,16 @@ def test_sb3_ppo_learns_under_vecnormalize_and_vecmonitor():
     with pytest.raises(AttributeError):
         venv.get_attr("nonsense")
     envs.close()
+
+
+def test_the_step_overhead_benchmark_runs_every_case(tmp_path):
+    script = Path(__file__).resolve().parent.parent / "python-client" / "benchmarks" / "step_overhead.py"
+    out = tmp_path / "overhead.json"
+    done = subprocess.run([sys.executable, str(script), "--envs", "2", "--steps", "50", "--json", str(out)],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    rows = json.loads(out.read_text())
+    cases = {r["case"] for r in rows}
+    assert cases == {"vector-blocking", "vector-spin", "gym-async", "sb3-subproc", "sb3-vecenv"}
+    assert all(np.isfinite(r["median_us"]) and r["median_us"] > 0 for r in rows)
+    assert all(r["observations_repeat_reset"] for r in rows), "the servers were transport-only"

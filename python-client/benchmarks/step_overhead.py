@@ -39,10 +39,11 @@ numpy, gymnasium, tensiongym and SB3 into it, so that each worker starts
 in well under a second instead of importing torch again). The SB3 cases
 are skipped if stable-baselines3 is missing.
 
-Every env gets ``timeout=--timeout`` (10 s): a spinning server can miss a
-request's wake-up and then never answer it, so a stalled try fails after
-10 s rather than 120, is reported (in the table's "failed tries" column,
-after the table and in the JSON) and is run again, up to ``--attempts``.
+Every env gets ``timeout=--timeout`` (10 s), so that a stalled try fails
+after 10 s rather than 120; it is reported (in the table's "failed tries"
+column, after the table and in the JSON) and run again, up to
+``--attempts``. (This found two lost wake-ups in the server, at the end of
+its spin and at start-up, both fixed since; the guard stays.)
 
 Run, from the repository root, after ``cargo build --release -p
 env-server`` (the server binary is found as ``tensiongym.PrivateServer``
