@@ -52,7 +52,10 @@ def _ipc_files() -> set[str]:
 
 
 def pytest_sessionstart(session: pytest.Session) -> None:
+    # Only what this session adds counts: other tensiongym users on the
+    # machine (a training run) keep their servers and files.
     session.config._ipc_files_before = _ipc_files()
+    session.config._servers_before = set(_private_servers())
 
 
 def _private_servers() -> list[str]:
@@ -62,7 +65,7 @@ def _private_servers() -> list[str]:
 
 
 def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
-    left = _private_servers()
+    left = sorted(set(_private_servers()) - session.config._servers_before)
     if left and exitstatus == 0:
         print("\nprivate servers left running after the tests:\n" + "\n".join(left))
         session.exitstatus = 1

@@ -328,3 +328,28 @@ def test_the_step_overhead_benchmark_runs_every_case(tmp_path):
     assert cases == {"vector-blocking", "vector-spin", "gym-async", "sb3-subproc", "sb3-vecenv"}
     assert all(np.isfinite(r["median_us"]) and r["median_us"] > 0 for r in rows)
     assert all(r["observations_repeat_reset"] for r in rows), "the servers were transport-only"
+
+
+def test_a_private_server_dies_with_its_client():
+    script = "import tensiongym, time; s = tensiongym.PrivateServer(); print(s.process.pid, flush=True); time.sleep(60)"
+    client = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    pid = int(client.stdout.readline())
+    client.kill()  # SIGKILL: no atexit, no close()
+    client.wait()
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline and Path(f"/proc/{pid}").exists():
+        time.sleep(0.1)
+    assert not Path(f"/proc/{pid}").exists(), "the orphaned server is still running"
+
+
+def test_a_full_server_is_a_clear_error():
+    from tensiongym.transport import Connection
+
+    server = tensiongym.PrivateServer(max_clients=1)
+    first = Connection(server.name)
+    with pytest.raises(tensiongym.ServerRefused, match="admits no more clients"):
+        Connection(server.name)
+    first.close()
+    again = Connection(server.name)  # the slot is free again
+    again.close()
+    server.stop()

@@ -69,7 +69,7 @@ def test_train_resumes_from_its_checkpoint(trained, tmp_path):
 def test_bench_measures_a_policy_like_the_controllers(trained, tmp_path, sim):
     out = tmp_path / "bench"
     done = tensiongym("bench", "--policy", str(trained / "model.zip"), "--controllers", "envelope-pid",
-                      "--scenarios", "obstacles,d20", "--seeds", "2..2", "--length", "30", "--out", str(out))
+                      "--scenarios", "obstacles,d20", "--seeds", "2..3", "--length", "30", "--out", str(out))
     assert done.returncode == 0, done.stderr
     assert "RMS|L-L0| mm" in done.stdout
     table = json.loads((out / "metrics.json").read_text())
@@ -80,15 +80,23 @@ def test_bench_measures_a_policy_like_the_controllers(trained, tmp_path, sim):
     for name in ("L_of_t_obstacles.png", "span_tensions_obstacles.png", "L_distributions.png", "ride.png",
                  "metrics.csv"):
         assert (out / name).is_file(), name
-    # The PID's rows are tensiongym-sim bench's for the same scenario and seed.
+    # The PID driven through the server (as the policy is) measures what
+    # tensiongym-sim bench measures, on both seeds: the bench also checks
+    # this itself, and keeps those rows in its meta.
+    via_server = table["meta"]["envelope_pid_via_server"]
     direct = tmp_path / "direct"
     ran = subprocess.run([str(sim), "bench", "--controllers", "envelope-pid", "--scenarios", "obstacles,d20",
-                          "--seeds", "2..2", "--length", "30", "--out", str(direct)], capture_output=True, text=True)
+                          "--seeds", "2..3", "--length", "30", "--out", str(direct)], capture_output=True, text=True)
     assert ran.returncode == 0, ran.stderr
     reference = {(r["scenario"], r["seed"]): r for r in json.loads((direct / "metrics.json").read_text())["rows"]}
-    for row in pid:
+    assert {(r["scenario"], r["seed"]) for r in via_server} == {(s, k) for s in ("obstacles", "d20") for k in (2, 3)}
+    metric_keys = [k for k in reference[("obstacles", 2)] if k.startswith(("L_", "span_", "wheel", "derailed"))]
+    assert len(metric_keys) > 20
+    for row in via_server:
         ref = reference[(row["scenario"], row["seed"])]
-        assert {k: v for k, v in row.items() if "seconds" not in k} == {k: v for k, v in ref.items() if "seconds" not in k}
+        assert {k: row[k] for k in metric_keys} == {k: ref[k] for k in metric_keys}
+    # Different road seeds are different roads.
+    assert reference[("d20", 2)]["L_err_rms_m_left"] != reference[("d20", 3)]["L_err_rms_m_left"]
 
 
 @pytest.mark.parametrize(

@@ -225,8 +225,9 @@ impl Connection {
     }
 
     /// Polls `receive` until it gives a reply: spinning first, then blocking
-    /// on the response event; fails when `connected` turns false twice in a
-    /// row (after a cleanup of dead nodes), or after the timeout.
+    /// on the response event; fails when `connected` is false at a liveness
+    /// check (after a cleanup of dead nodes, and one last receive), or after
+    /// the timeout.
     fn wait<T>(
         &self,
         mut receive: impl FnMut() -> Result<Option<T>, ClientError>,

@@ -17,7 +17,8 @@ struct Args {
     /// Most envs in one batch.
     #[arg(long, default_value_t = 4096)]
     max_envs: usize,
-    /// Clients each service admits.
+    /// Clients the control service admits (one per env, vector env or
+    /// process).
     #[arg(long, default_value_t = 16)]
     max_clients: usize,
     /// Busy-poll for the next request this many microseconds after
@@ -30,6 +31,10 @@ struct Args {
     /// transport's own overhead. Not for training.
     #[arg(long)]
     transport_only: bool,
+    /// Shut down when the process with this id is gone (checked every
+    /// second; Linux). The Python client passes its own.
+    #[arg(long)]
+    parent_pid: Option<u32>,
     /// Print the wire headers' type names, sizes and offsets as JSON and exit.
     #[arg(long)]
     describe_protocol: bool,
@@ -47,6 +52,7 @@ fn main() -> ExitCode {
         max_clients: args.max_clients,
         spin: std::time::Duration::from_micros(args.spin_us),
         transport_only: args.transport_only,
+        parent_pid: args.parent_pid,
     };
     match server::run(settings) {
         Ok(()) => ExitCode::SUCCESS,

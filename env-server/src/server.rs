@@ -36,7 +36,8 @@ pub struct Settings {
     pub name: String,
     /// Most envs in one batch.
     pub max_envs: usize,
-    /// Clients the services admit.
+    /// Clients the control service admits (each step service admits one,
+    /// its batch's owner).
     pub max_clients: usize,
     /// How long to busy-poll for the next request after answering one
     /// before blocking on the request event (0: block at once).
@@ -45,10 +46,22 @@ pub struct Settings {
     /// checked; the sections repeat the last reset's): for measuring the
     /// transport's overhead alone.
     pub transport_only: bool,
+    /// Shut down when this process is gone (checked every second): a
+    /// private server of a client dies with it.
+    pub parent_pid: Option<u32>,
 }
 
 /// How often dead clients are looked for and their batches freed.
 const HOUSEKEEPING: Duration = Duration::from_secs(1);
+
+/// How often a busy serving loop checks for SIGINT/SIGTERM.
+const SIGNAL_CHECK: Duration = Duration::from_millis(10);
+
+/// Whether process `pid` exists (Linux: its `/proc` entry; elsewhere
+/// assumed alive).
+fn process_alive(pid: u32) -> bool {
+    !cfg!(target_os = "linux") || std::path::Path::new(&format!("/proc/{pid}")).exists()
+}
 
 /// A hosted batch and its step service.
 struct Hosted {
@@ -114,9 +127,15 @@ pub fn run(settings: Settings) -> anyhow::Result<()> {
     };
     // The events first: a client that finds the control service must find
     // the request listener too, or its first notification is lost.
+    // Every client has a notifier, a listener and a node; the server one of
+    // each, and a spare for tools.
+    let ports = settings.max_clients + 2;
     let requests = node
         .service_builder(&service_name(protocol::request_event(&name))?)
         .event()
+        .max_notifiers(ports)
+        .max_listeners(2)
+        .max_nodes(ports)
         .open_or_create()
         .map_err(|e| anyhow!("cannot open the request event: {e:?}"))?;
     let listener = requests
@@ -126,6 +145,9 @@ pub fn run(settings: Settings) -> anyhow::Result<()> {
     let responses = node
         .service_builder(&service_name(protocol::response_event(&name))?)
         .event()
+        .max_notifiers(2)
+        .max_listeners(ports)
+        .max_nodes(ports)
         .open_or_create()
         .map_err(|e| anyhow!("cannot open the response event: {e:?}"))?;
     let notifier = responses
@@ -138,6 +160,7 @@ pub fn run(settings: Settings) -> anyhow::Result<()> {
         .request_user_header::<ControlRequest>()
         .response_user_header::<ControlResponse>()
         .max_clients(settings.max_clients)
+        .max_nodes(ports)
         .max_servers(1)
         .max_active_requests_per_client(1)
         .max_response_buffer_size(1)
@@ -174,8 +197,10 @@ pub fn run(settings: Settings) -> anyhow::Result<()> {
         next_id: 1,
     };
     let mut failure = None;
+    let mut interrupted = false;
+    let mut orphaned = false;
     let mut housekept = Instant::now();
-    let housekeep = |state: &mut State| {
+    let housekeep = |state: &mut State| -> bool {
         node.try_cleanup_dead_nodes();
         let mut live = Vec::new();
         control.dynamic_config().list_clients(|client| {
@@ -183,6 +208,10 @@ pub fn run(settings: Settings) -> anyhow::Result<()> {
             CallbackProgression::Continue
         });
         state.free_orphans(&live);
+        state
+            .settings
+            .parent_pid
+            .is_some_and(|pid| !process_alive(pid))
     };
     let result = waitset.wait_and_process(|id| {
         if id.has_event_from(&request_guard) {
@@ -190,6 +219,7 @@ pub fn run(settings: Settings) -> anyhow::Result<()> {
             let _ = listener.try_wait(|_| {});
             let spin = state.settings.spin;
             let mut answered = Instant::now();
+            let mut last_signal_check = Instant::now();
             loop {
                 match state.serve(&node, &control_server, &notifier) {
                     Ok(true) => answered = Instant::now(),
@@ -200,11 +230,21 @@ pub fn run(settings: Settings) -> anyhow::Result<()> {
                         return CallbackProgression::Stop;
                     }
                 }
-                // A client stepping without pause keeps the spin going: look
-                // after the others meanwhile.
+                // A client stepping without pause keeps this loop going: look
+                // after the others, and for SIGINT/SIGTERM, meanwhile.
                 if housekept.elapsed() >= HOUSEKEEPING {
-                    housekeep(&mut state);
+                    orphaned = housekeep(&mut state);
                     housekept = Instant::now();
+                    if orphaned {
+                        return CallbackProgression::Stop;
+                    }
+                }
+                if last_signal_check.elapsed() >= SIGNAL_CHECK {
+                    last_signal_check = Instant::now();
+                    if node.wait(Duration::ZERO).is_err() {
+                        interrupted = true;
+                        return CallbackProgression::Stop;
+                    }
                 }
             }
             if !spin.is_zero() {
@@ -218,8 +258,11 @@ pub fn run(settings: Settings) -> anyhow::Result<()> {
             }
         }
         if id.has_event_from(&tick) {
-            housekeep(&mut state);
+            orphaned = housekeep(&mut state);
             housekept = Instant::now();
+            if orphaned {
+                return CallbackProgression::Stop;
+            }
             // A safety net: nothing waits longer than a tick, whatever
             // happened to its notification.
             if let Err(e) = state.serve(&node, &control_server, &notifier) {
@@ -231,6 +274,14 @@ pub fn run(settings: Settings) -> anyhow::Result<()> {
     });
     if let Some(e) = failure {
         return Err(e);
+    }
+    if orphaned {
+        eprintln!("tensiongym-server: the parent process is gone, shutting down");
+        return Ok(());
+    }
+    if interrupted {
+        eprintln!("tensiongym-server: interrupted, shutting down");
+        return Ok(());
     }
     match result {
         Ok(WaitSetRunResult::Interrupt | WaitSetRunResult::TerminationRequest) => {

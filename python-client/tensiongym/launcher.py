@@ -8,20 +8,17 @@ The binary is looked for in this order:
    (an editable install from the repository).
 
 A private server is started under a unique ``--name`` and stopped by
-:meth:`PrivateServer.stop`, at interpreter exit, and (on Linux) when the
-thread that started it dies, through ``PR_SET_PDEATHSIG``.
+:meth:`PrivateServer.stop`, at interpreter exit, and (on Linux) within a
+second of this process dying, however it dies: the server is given
+``--parent-pid`` and checks it every second.
 """
 
 from __future__ import annotations
 
-import atexit
-import ctypes
 import os
 import secrets
 import shutil
-import signal
 import subprocess
-import sys
 import tempfile
 import weakref
 from pathlib import Path
@@ -52,13 +49,6 @@ def find_server_binary() -> Path:
     raise ServerNotFound(f"no tensiongym-server binary found (TENSIONGYM_SERVER, PATH, {checkout}); {BUILD_HINT}")
 
 
-def _die_with_parent() -> None:
-    """In the child before exec: SIGTERM when the parent thread dies."""
-    pr_set_pdeathsig = 1
-    libc = ctypes.CDLL(None, use_errno=True)
-    libc.prctl(pr_set_pdeathsig, signal.SIGTERM)
-
-
 class PrivateServer:
     """A ``tensiongym-server`` process of this client's own.
 
@@ -81,24 +71,22 @@ class PrivateServer:
             raise ValueError(f"max_clients = {max_clients}: must be ≥ 1")
         self.binary = binary or find_server_binary()
         self.name = f"tensiongym-py-{os.getpid()}-{secrets.token_hex(4)}"
-        log = tempfile.NamedTemporaryFile(prefix=f"{self.name}-", suffix=".log", delete=False)
-        self.log_path = Path(log.name)
-        args = [str(self.binary), "--name", self.name, "--spin-us", str(spin_us), "--max-clients", str(max_clients)]
+        args = [str(self.binary), "--name", self.name, "--spin-us", str(spin_us), "--max-clients", str(max_clients),
+                "--parent-pid", str(os.getpid())]
         if transport_only:
             args.append("--transport-only")
-        self.process = subprocess.Popen(
-            args,
-            stdin=subprocess.DEVNULL,
-            stdout=log,
-            stderr=log,
-            preexec_fn=_die_with_parent if sys.platform.startswith("linux") else None,
-            close_fds=True,
-        )
-        log.close()
-        # Stopped at exit even if the owner forgets; weakly, so the server
-        # object itself can be collected.
+        with tempfile.NamedTemporaryFile(prefix=f"{self.name}-", suffix=".log", delete=False) as log:
+            self.log_path = Path(log.name)
+            try:
+                self.process = subprocess.Popen(
+                    args, stdin=subprocess.DEVNULL, stdout=log, stderr=log, close_fds=True
+                )
+            except OSError as e:
+                self.log_path.unlink(missing_ok=True)
+                raise ServerNotFound(f"cannot start {self.binary}: {e}; {BUILD_HINT}") from None
+        # Stopped at interpreter exit (weakref.finalize runs then) even if
+        # the owner forgets; weakly, so the server object can be collected.
         self._finalizer = weakref.finalize(self, _stop, self.process, self.log_path)
-        atexit.register(self._finalizer)
 
     def alive(self) -> bool:
         """Whether the process is still running."""

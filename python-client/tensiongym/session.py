@@ -96,16 +96,25 @@ class BatchSession:
                 private.stop()
             raise
         try:
+            self._create(num_envs, autoreset, config, threads)
+        except BaseException:
+            # Nothing stays behind: the batch, the ports, a private server.
+            self.close()
+            raise
+
+    def _create(self, num_envs: int, autoreset: str, config: dict[str, Any], threads: int) -> None:
+        assert self.connection is not None
+        try:
             spec = self.connection.call(
                 protocol.CREATE,
                 body={"config": config, "num_envs": int(num_envs), "threads": threads, "autoreset": autoreset},
             )
         except ServerRefused as e:
-            self.close()
             message = str(e)
-            raise (InvalidConfig(message) if "config" in message else ValueError(message)) from None
-        except BaseException:
-            self.close()
+            if message.startswith("create: config:"):
+                raise InvalidConfig(message) from None
+            if message.startswith(("create: num_envs", "create: threads")):
+                raise ValueError(message) from None
             raise
         self.spec = spec
         self.batch: int = spec["batch"]
@@ -133,8 +142,8 @@ class BatchSession:
         columns, float64) of every env."""
         body: dict[str, Any] = {}
         if seed is not None:
-            if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-                raise ValueError(f"seed = {seed!r}: must be an integer ≥ 0 or None")
+            if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**64:
+                raise ValueError(f"seed = {seed!r}: must be an integer in [0, 2**64) or None")
             body["seed"] = int(seed)
         if options:
             body["options"] = options
@@ -173,7 +182,8 @@ class BatchSession:
 
     def release(self) -> None:
         """Frees the last step reply's shared memory (its arrays go stale)."""
-        self._stepper.release()
+        if hasattr(self, "_stepper"):
+            self._stepper.release()
 
     def _env_index(self, env: int) -> int:
         if not 0 <= env < self.num_envs:

@@ -90,6 +90,10 @@ class Connection:
                 )
                 break
             except iox2.RequestResponseOpenError as e:
+                if "DoesNotExist" not in str(e):
+                    # It exists but does not admit us: another protocol's
+                    # types, or too many processes on it.
+                    raise ServerRefused(f"cannot open the tensiongym-server {self.name!r}'s control service: {e}") from None
                 if self.server is not None and not self.server.alive():
                     raise ServerNotFound(
                         f"the tensiongym-server {self.name!r} exited at start:\n{self.server.log_tail()}"

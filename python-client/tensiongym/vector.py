@@ -136,10 +136,8 @@ class TensionerVectorEnv(gym.vector.VectorEnv):
                 if selected[i]:
                     one = np.zeros(self.num_envs, dtype=np.bool_)
                     one[i] = True
-                    # The server seeds env i with seed + i.
-                    shifted = None if s is None else int(s) - i
-                    if shifted is not None and shifted < 0:
-                        raise ValueError(f"seed[{i}] = {s}: must be ≥ {i} (env i draws from seed + i on the server)")
+                    # The server seeds env i with seed + i (mod 2**64).
+                    shifted = None if s is None else (int(s) - i) % 2**64
                     observations, infos = self._session.reset(shifted, options, one)
             if observations is None:
                 observations, infos = self._session.reset(None, options, np.zeros(self.num_envs, dtype=np.bool_))

@@ -67,7 +67,19 @@ fn summarise(mut times: Vec<f64>) -> (f64, f64) {
 struct Reaped(Child);
 
 impl Drop for Reaped {
+    /// SIGTERM, so that the child removes its shared memory; SIGKILL if it
+    /// has not gone within 5 s.
     fn drop(&mut self) {
+        let _ = Process::new("kill")
+            .args(["-TERM", &self.0.id().to_string()])
+            .status();
+        let deadline = Instant::now() + Duration::from_secs(5);
+        while Instant::now() < deadline {
+            if let Ok(Some(_)) = self.0.try_wait() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
         let _ = self.0.kill();
         let _ = self.0.wait();
     }
@@ -116,7 +128,15 @@ fn raw_echo(name: &str, envs: usize, spin: bool) -> anyhow::Result<()> {
         .map_err(|e| anyhow!("{e:?}"))?;
     let body = vec![7u8; body_len(envs)];
     println!("ready");
+    let mut checked = Instant::now();
     loop {
+        // SIGTERM ends the echo (iceoryx2 turns it into a request).
+        if checked.elapsed() >= Duration::from_millis(10) {
+            checked = Instant::now();
+            if node.wait(Duration::ZERO).is_err() {
+                return Ok(());
+            }
+        }
         if !spin {
             listener
                 .timed_wait(|_| {}, Duration::from_secs(1))

@@ -111,7 +111,8 @@ class Episodes:
             mask = np.zeros(n, dtype=bool)
             mask[i] = True
             options = {"scenario": spec(self.scenario, seed, self.length), "randomise": False, "reset_mask": mask}
-            reset_obs, _ = self.envs.reset(seed=seed, options=options)
+            # The server seeds env i with seed + i (mod 2**64): env i gets `seed`.
+            reset_obs, _ = self.envs.reset(seed=(seed - i) % 2**64, options=options)
             obs[i] = reset_obs[i]
         started = time.perf_counter()
         rows: list[dict[str, float] | None] = [None] * n
@@ -340,6 +341,7 @@ def run(args: argparse.Namespace) -> int:
 
     # The cross-check: the PID through the server is the harness's PID.
     by_key = {(r["controller"], r["scenario"], r["seed"]): r for r in rows}
+    cross_check = [r for r in rows if r["controller"] == PID_VIA_SERVER]
     if "envelope-pid" in controllers:
         for scenario in names:
             for seed in seeds:
@@ -351,8 +353,10 @@ def run(args: argparse.Namespace) -> int:
                                        f"seed {seed}: {diff[:5]}")
         rows = [r for r in rows if r["controller"] != PID_VIA_SERVER]
     aggregates = aggregate(rows)
+    # The server's PID rows are kept in the meta, for checking.
     write_tables(out, rows, aggregates, {"seeds": seeds, "scenarios": names, "length_m": args.length,
-                                        "policies": [str(p) for p in args.policy], "controllers": controllers})
+                                        "policies": [str(p) for p in args.policy], "controllers": controllers,
+                                        "envelope_pid_via_server": cross_check})
     print_table(aggregates)
     figures(out, series, aggregates)
     print(f"wrote {out}/metrics.json, metrics.csv and figures")

@@ -105,12 +105,14 @@ def _plot(out: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    monitor = out / "monitor.csv"
-    if monitor.is_file():
-        rows = list(csv.reader(line for line in monitor.open() if not line.startswith("#")))[1:]
-        if rows:
-            lengths = np.cumsum([float(r[1]) for r in rows])
-            top.plot(lengths, [float(r[0]) for r in rows], ".", ms=2, alpha=0.4, label="training episodes")
+    parts = sorted(out.glob("monitor.part*.csv"), key=lambda p: int(p.stem.removeprefix("monitor.part")))
+    rows = []
+    for monitor in [*parts, out / "monitor.csv"]:
+        if monitor.is_file():
+            rows += list(csv.reader(line for line in monitor.open() if not line.startswith("#")))[1:]
+    if rows:
+        lengths = np.cumsum([float(r[1]) for r in rows])
+        top.plot(lengths, [float(r[0]) for r in rows], ".", ms=2, alpha=0.4, label="training episodes")
     evals = out / "evaluations.csv"
     if evals.is_file():
         rows = list(csv.DictReader(evals.open()))
@@ -157,7 +159,15 @@ def run(args: argparse.Namespace) -> int:
         pid_env = TensionerVecEnv(args.eval_episodes, **{**common, "config": {**config, "action_mode": "residual"}})
         envs_made.append(pid_env)
         train_env.seed(args.seed)
-        monitored = VecMonitor(train_env, str(out / "monitor.csv"))
+        monitor = out / "monitor.csv"
+        if args.resume and monitor.is_file():
+            # VecMonitor starts its file afresh: keep the earlier part.
+            part = 1 + len(list(out.glob("monitor.part*.csv")))
+            monitor.rename(out / f"monitor.part{part}.csv")
+        elif not args.resume:
+            for stale in [out / "evaluations.csv", *out.glob("monitor.part*.csv")]:
+                stale.unlink(missing_ok=True)
+        monitored = VecMonitor(train_env, str(monitor))
         algo = {"ppo": PPO, "sac": SAC}[args.algo]
         if args.resume:
             envs = VecNormalize.load(str(out / "checkpoint_vecnormalize.pkl"), monitored)
