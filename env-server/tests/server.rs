@@ -518,3 +518,40 @@ fn the_latency_benchmark_times_every_case() {
     }
     let _ = std::fs::remove_file(out);
 }
+
+#[test]
+fn sigterm_stops_a_server_busy_with_a_stepping_client() {
+    let name = format!("tensiongym-test-{}-t", std::process::id());
+    let mut server = Server::start_with(&name, &["--spin-us", "100000", "--transport-only"]);
+    let client_name = name.clone();
+    // A client stepping without pause: the server never leaves its loop.
+    let client = std::thread::spawn(move || {
+        let c = connect(&client_name);
+        let spec = c
+            .call(Command::Create, 0, &json!({"config": config(), "num_envs": 1}))
+            .unwrap();
+        let batch = spec["batch"].as_u64().unwrap();
+        c.call(Command::Reset, batch, &json!({"seed": 1})).unwrap();
+        let mut stepper = c.stepper(batch).unwrap();
+        let mut steps = 0u64;
+        while stepper.step(&[0.0; 2]).is_ok() {
+            steps += 1;
+        }
+        steps
+    });
+    std::thread::sleep(Duration::from_millis(800));
+    Process::new("kill")
+        .args(["-TERM", &server.0.id().to_string()])
+        .status()
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let status = loop {
+        if let Some(status) = server.0.try_wait().unwrap() {
+            break status;
+        }
+        assert!(Instant::now() < deadline, "the busy server ignored SIGTERM");
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert!(status.success(), "{status:?}");
+    assert!(client.join().unwrap() > 0, "the client stepped before the signal");
+}
