@@ -35,7 +35,10 @@ py-test: build venv
 
 test: lint rust-test py-test
 
-demo: build
+# The shipped policy (see baselines/policies/README.md).
+POLICY := baselines/policies/ppo-residual/model.zip
+
+demo: build venv
 	mkdir -p $(OUT)
 	./target/release/tensiongym-sim envelope
 	./target/release/tensiongym-sim road --class D --length 200 --dx 0.05 --seed 1 --csv $(OUT)/road_class_d.csv
@@ -43,8 +46,8 @@ demo: build
 	./target/release/tensiongym-sim run --scenario obstacles --tensioner locked --csv $(OUT)/obstacles_locked.csv --json
 	./target/release/tensiongym-sim render --scenario obstacles --time 5.5 --png $(OUT)/obstacles_5.5s.png
 	./target/release/tensiongym-sim render --scenario obstacles --time 6.6 --png $(OUT)/obstacles_6.6s.png
-	./target/release/tensiongym-sim bench --controllers envelope-pid,locked,huh,link --scenarios obstacles,d20 --seeds 1..1 --length 100 --out $(OUT)/bench
-	@echo "wrote road profiles, the obstacle-course log, two side views, and the controller comparison (metrics and figures in $(OUT)/bench) to $(OUT)/"
+	$(VENV)/bin/tensiongym bench --policy $(POLICY) --controllers envelope-pid,locked,huh,link --scenarios obstacles,d20 --seeds 1..1 --length 100 --out $(OUT)/bench
+	@echo "wrote road profiles, the obstacle-course log, two side views, and the comparison of the shipped policy with the controllers (metrics and figures in $(OUT)/bench) to $(OUT)/"
 
 clean:
 	$(CARGO) clean

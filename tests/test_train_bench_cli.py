@@ -115,3 +115,24 @@ def test_bad_arguments_fail_clearly(args, message, tmp_path):
     done = tensiongym(*args)
     assert done.returncode != 0
     assert message in done.stderr, done.stderr
+
+
+def test_the_shipped_policy_loads_and_acts():
+    import numpy as np
+
+    import tensiongym
+    from tensiongym.cli.bench import load_policy, stats_path
+
+    model = Path(__file__).resolve().parent.parent / "baselines" / "policies" / "ppo-residual" / "model.zip"
+    assert stats_path(model).is_file(), "its VecNormalize statistics are beside it"
+    act, config = load_policy(model)
+    assert config["action_mode"] == "residual"
+    envs = tensiongym.TensionerVectorEnv(1, config={**config, "scenario": {"kind": "flat", "speed_kmh": 20, "duration": 0.2}})
+    try:
+        obs, _ = envs.reset(seed=0)
+        for _ in range(5):
+            action = act(obs)
+            assert action.shape == (1, 2) and np.all(np.abs(action) <= 1.0)
+            obs, *_ = envs.step(action)
+    finally:
+        envs.close()
