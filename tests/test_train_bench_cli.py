@@ -77,6 +77,13 @@ def test_bench_measures_a_policy_like_the_controllers(trained, tmp_path, sim):
     pid = [r for r in table["rows"] if r["controller"] == "envelope-pid"]
     assert {r["scenario"] for r in policy} == {"obstacles", "d20"}
     assert set(policy[0]) == set(pid[0]), "the same schema for a policy and a controller"
+    # The obstacle course is the same for every seed and the vehicle is not
+    # randomised: the policy's two episodes (rows 0 and 1 of one batch) are
+    # the same, whatever their place in the batch.
+    on_course = [r for r in policy if r["scenario"] == "obstacles"]
+    assert len(on_course) == 2
+    assert {k: v for k, v in on_course[0].items() if k.startswith("L_")} == {
+        k: v for k, v in on_course[1].items() if k.startswith("L_")}
     for name in ("L_of_t_obstacles.png", "span_tensions_obstacles.png", "L_distributions.png", "ride.png",
                  "metrics.csv"):
         assert (out / name).is_file(), name

@@ -528,7 +528,11 @@ fn sigterm_stops_a_server_busy_with_a_stepping_client() {
     let client = std::thread::spawn(move || {
         let c = connect(&client_name);
         let spec = c
-            .call(Command::Create, 0, &json!({"config": config(), "num_envs": 1}))
+            .call(
+                Command::Create,
+                0,
+                &json!({"config": config(), "num_envs": 1}),
+            )
             .unwrap();
         let batch = spec["batch"].as_u64().unwrap();
         c.call(Command::Reset, batch, &json!({"seed": 1})).unwrap();
@@ -553,5 +557,8 @@ fn sigterm_stops_a_server_busy_with_a_stepping_client() {
         std::thread::sleep(Duration::from_millis(20));
     };
     assert!(status.success(), "{status:?}");
-    assert!(client.join().unwrap() > 0, "the client stepped before the signal");
+    assert!(
+        client.join().unwrap() > 0,
+        "the client stepped before the signal"
+    );
 }

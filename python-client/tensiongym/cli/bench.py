@@ -165,9 +165,17 @@ def load_policy(model: Path) -> tuple[Any, dict[str, Any]]:
 
     def act(obs: np.ndarray) -> np.ndarray:
         x = normalize.normalize_obs(obs) if normalize is not None else obs
-        return loaded.predict(x, deterministic=True)[0].astype(np.float32)
+        return predict_rows(loaded, x)
 
     return act, config
+
+
+def predict_rows(model: Any, obs: np.ndarray) -> np.ndarray:
+    """``model``'s deterministic actions, one row at a time: a batched
+    forward pass rounds differently by batch size and row (the BLAS kernels
+    block rows), and the closed loop amplifies that, so a policy's episode
+    would depend on how many seeds ran beside it."""
+    return np.stack([model.predict(row, deterministic=True)[0] for row in obs]).astype(np.float32)
 
 
 def aggregate(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from . import scenarios
+from .bench import predict_rows
 
 EVAL_SEED_BASE = 1_000_000
 """Evaluation episodes draw from seeds EVAL_SEED_BASE + k, far from the
@@ -186,7 +187,7 @@ def run(args: argparse.Namespace) -> int:
             best["return"] = max(float(r["return"]) for r in csv.DictReader(evaluations.open()))
 
         def act(obs: np.ndarray) -> np.ndarray:
-            return model.predict(obs, deterministic=True)[0]
+            return predict_rows(model, obs)
 
         class Periodic(BaseCallback):
             def _on_step(self) -> bool:
