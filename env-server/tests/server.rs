@@ -524,6 +524,7 @@ fn sigterm_stops_a_server_busy_with_a_stepping_client() {
     let name = format!("tensiongym-test-{}-t", std::process::id());
     let mut server = Server::start_with(&name, &["--spin-us", "100000", "--transport-only"]);
     let client_name = name.clone();
+    let (stepping, started) = std::sync::mpsc::channel();
     // A client stepping without pause: the server never leaves its loop.
     let client = std::thread::spawn(move || {
         let c = connect(&client_name);
@@ -540,10 +541,15 @@ fn sigterm_stops_a_server_busy_with_a_stepping_client() {
         let mut steps = 0u64;
         while stepper.step(&[0.0; 2]).is_ok() {
             steps += 1;
+            if steps == 100 {
+                stepping.send(()).unwrap();
+            }
         }
         steps
     });
-    std::thread::sleep(Duration::from_millis(800));
+    started
+        .recv_timeout(Duration::from_secs(60))
+        .expect("the client steps");
     Process::new("kill")
         .args(["-TERM", &server.0.id().to_string()])
         .status()
@@ -558,7 +564,7 @@ fn sigterm_stops_a_server_busy_with_a_stepping_client() {
     };
     assert!(status.success(), "{status:?}");
     assert!(
-        client.join().unwrap() > 0,
+        client.join().unwrap() >= 100,
         "the client stepped before the signal"
     );
 }
