@@ -8,7 +8,9 @@ Importing the package registers ``tensiongym/ActiveTensioner-v0``::
     env = gymnasium.make("tensiongym/ActiveTensioner-v0")
     envs = gymnasium.make_vec("tensiongym/ActiveTensioner-v0", num_envs=4)
 
-``tensiongym.sb3.TensionerVecEnv`` is the SB3 ``VecEnv`` (``sb3`` extra).
+``tensiongym.sb3.TensionerVecEnv`` is the SB3 ``VecEnv`` (``sb3`` extra);
+the ``tensiongym train`` and ``tensiongym bench`` commands train policies
+and benchmark them against the envelope PID.
 """
 
 from __future__ import annotations
