@@ -15,6 +15,12 @@ RENDER_SIZE = (960, 360)
 """Default (width, height) of ``render()``, pixels."""
 
 
+def check_render_mode(render_mode: str | None) -> None:
+    """``ValueError`` unless ``render_mode`` is ``None`` or ``"rgb_array"``."""
+    if render_mode not in (None, "rgb_array"):
+        raise ValueError(f"render_mode = {render_mode!r}: must be None or 'rgb_array'")
+
+
 class TensionerEnv(gym.Env[np.ndarray, np.ndarray]):
     """Active track tensioning of a ~34 t tracked vehicle: the agent drives
     the hydraulic servo cylinders of the left and right idlers.
@@ -89,8 +95,7 @@ class TensionerEnv(gym.Env[np.ndarray, np.ndarray]):
         config: dict[str, Any] | None = None,
         **config_keys: Any,
     ) -> None:
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode = {render_mode!r}: must be None or 'rgb_array'")
+        check_render_mode(render_mode)
         self.render_mode = render_mode
         self.render_size = render_size
         self._session = BatchSession(

@@ -26,27 +26,33 @@ from pathlib import Path
 from .errors import ServerNotFound
 
 BUILD_HINT = (
-    "build it with `cargo build --release -p env-server` in the tensiongym checkout "
+    "build it with `cargo build --release` in the tensiongym checkout "
     "(or `make test`), or set TENSIONGYM_SERVER=/path/to/tensiongym-server"
 )
 
 
-def find_server_binary() -> Path:
-    """The ``tensiongym-server`` executable, or :class:`ServerNotFound`
-    saying how to build one."""
-    named = os.environ.get("TENSIONGYM_SERVER")
+def find_binary(name: str, variable: str) -> Path:
+    """The workspace executable ``name``: the path in ``variable``, then
+    ``PATH``, then the checkout's ``target/release``; or
+    :class:`ServerNotFound` saying how to build it."""
+    named = os.environ.get(variable)
     if named:
         path = Path(named)
         if path.is_file() and os.access(path, os.X_OK):
             return path
-        raise ServerNotFound(f"TENSIONGYM_SERVER={named!r} is not an executable file; {BUILD_HINT}")
-    on_path = shutil.which("tensiongym-server")
+        raise ServerNotFound(f"{variable}={named!r} is not an executable file; {BUILD_HINT}")
+    on_path = shutil.which(name)
     if on_path:
         return Path(on_path)
-    checkout = Path(__file__).resolve().parents[2] / "target" / "release" / "tensiongym-server"
+    checkout = Path(__file__).resolve().parents[2] / "target" / "release" / name
     if checkout.is_file() and os.access(checkout, os.X_OK):
         return checkout
-    raise ServerNotFound(f"no tensiongym-server binary found (TENSIONGYM_SERVER, PATH, {checkout}); {BUILD_HINT}")
+    raise ServerNotFound(f"no {name} binary found ({variable}, PATH, {checkout}); {BUILD_HINT}")
+
+
+def find_server_binary() -> Path:
+    """The ``tensiongym-server`` executable (see :func:`find_binary`)."""
+    return find_binary("tensiongym-server", "TENSIONGYM_SERVER")
 
 
 class PrivateServer:

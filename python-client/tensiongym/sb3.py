@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
-from .env import RENDER_SIZE
+from .env import RENDER_SIZE, check_render_mode
 from .session import BatchSession, build_config
 from .spaces import action_space, observation_space
 
@@ -46,8 +46,7 @@ class TensionerVecEnv(VecEnv):
         config: dict[str, Any] | None = None,
         **config_keys: Any,
     ) -> None:
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode = {render_mode!r}: must be None or 'rgb_array'")
+        check_render_mode(render_mode)
         self._session = BatchSession(
             num_envs,
             "same_step",

@@ -10,7 +10,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
-from .env import RENDER_SIZE
+from .env import RENDER_SIZE, check_render_mode
 from .session import BatchSession, build_config
 from .spaces import action_space, observation_space
 
@@ -78,8 +78,7 @@ class TensionerVectorEnv(gym.vector.VectorEnv):
         **config_keys: Any,
     ) -> None:
         mode = _mode(autoreset_mode)
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(f"render_mode = {render_mode!r}: must be None or 'rgb_array'")
+        check_render_mode(render_mode)
         self._session = BatchSession(
             num_envs,
             _MODES[mode],

@@ -21,9 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import pickle
-import shutil
 import subprocess
 import time
 from pathlib import Path
@@ -31,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from ..launcher import find_binary
 from . import scenarios
 
 CONTROLLERS = ("envelope-pid", "envelope-pid-paper", "locked", "huh", "link")
@@ -48,21 +47,6 @@ def add_parser(commands: Any) -> None:
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--server", help="a running server's name (default: a private one)")
     p.set_defaults(run=run)
-
-
-def find_sim() -> Path:
-    """The ``tensiongym-sim`` binary: ``TENSIONGYM_SIM``, ``PATH``, or the
-    checkout's ``target/release``."""
-    named = os.environ.get("TENSIONGYM_SIM")
-    if named:
-        return Path(named)
-    found = shutil.which("tensiongym-sim")
-    if found:
-        return Path(found)
-    path = Path(__file__).resolve().parents[3] / "target" / "release" / "tensiongym-sim"
-    if not path.is_file():
-        raise FileNotFoundError(f"no tensiongym-sim binary ({path}); build it with `cargo build --release`")
-    return path
 
 
 def stats_path(model: Path) -> Path:
@@ -237,6 +221,17 @@ def print_table(aggregates: list[dict[str, Any]]) -> None:
               f"{h['wheel_off_s']:>11.2f} {h['derailed']:>8.2f} {h['ride_m_s2']:>9.3f}")
 
 
+def _save(fig: Any, ax: Any, path: Path) -> None:
+    """Grid, legend, layout; writes ``path`` and frees the figure."""
+    import matplotlib.pyplot as plt
+
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def figures(out: Path, series: dict[tuple[str, str], dict[str, np.ndarray]], aggregates: list[dict[str, Any]]) -> None:
     import matplotlib
 
@@ -249,22 +244,14 @@ def figures(out: Path, series: dict[tuple[str, str], dict[str, np.ndarray]], agg
     for c, s in on_obstacles:
         ax.plot(s["time"], 1e3 * s["envelope_error_left"], label=c, lw=1)
     ax.set(xlabel="time (s)", ylabel="L − L0, left (mm)", title="Envelope error over the obstacle course")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "L_of_t_obstacles.png", dpi=120)
-    plt.close(fig)
+    _save(fig, ax, out / "L_of_t_obstacles.png")
 
     fig, ax = plt.subplots(figsize=(9, 4))
     for c, s in on_obstacles:
         upper = np.max([v for k, v in s.items() if k.startswith("span_tension_left_")], axis=0)
         ax.plot(s["time"], 1e-3 * upper, label=c, lw=1)
     ax.set(xlabel="time (s)", ylabel="highest upper-span tension, left (kN)", title="Upper-span tension, obstacles")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "span_tensions_obstacles.png", dpi=120)
-    plt.close(fig)
+    _save(fig, ax, out / "span_tensions_obstacles.png")
 
     roads = sorted({s for _, s in series if s.startswith("d")}, key=lambda s: float(s[1:]))
     fig, ax = plt.subplots(figsize=(9, 4))
@@ -276,11 +263,7 @@ def figures(out: Path, series: dict[tuple[str, str], dict[str, np.ndarray]], agg
                        showfliers=False, patch_artist=True, label=c)
     ax.set_xticks(np.arange(len(roads)) + width * (len(names) - 1) / 2, roads)
     ax.set(xlabel="class-D road", ylabel="|L − L0| (mm)", title="Envelope error by speed (first seed)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "L_distributions.png", dpi=120)
-    plt.close(fig)
+    _save(fig, ax, out / "L_distributions.png")
 
     fig, ax = plt.subplots(figsize=(9, 4))
     controllers = list(dict.fromkeys(a["controller"] for a in aggregates))
@@ -292,11 +275,7 @@ def figures(out: Path, series: dict[tuple[str, str], dict[str, np.ndarray]], agg
         ax.bar(np.arange(len(scen)) + k * width, values, width, label=c)
     ax.set_xticks(np.arange(len(scen)) + width * (len(controllers) - 1) / 2, scen)
     ax.set(ylabel="vertical acceleration RMS (m/s²)", title="Ride")
-    ax.grid(alpha=0.3, axis="y")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "ride.png", dpi=120)
-    plt.close(fig)
+    _save(fig, ax, out / "ride.png")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -320,7 +299,7 @@ def run(args: argparse.Namespace) -> int:
 
     rows: list[dict[str, Any]] = []
     if controllers:
-        sim = find_sim()
+        sim = find_binary("tensiongym-sim", "TENSIONGYM_SIM")
         done = subprocess.run(
             [str(sim), "bench", "--controllers", ",".join(controllers), "--scenarios", ",".join(names),
              "--seeds", f"{seeds[0]}..{seeds[-1]}", "--length", str(args.length), "--out", str(out / "controllers")],
