@@ -21,12 +21,16 @@ def tensiongym(*args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([*CLI, *args], capture_output=True, text=True, timeout=900)
 
 
+# The optional reward terms on, so that `--config` reaches the server.
+REWARD = {"reward": {"peak_weight": 0.3, "peak_threshold": 45e3, "wheel_lift_weight": 0.5, "ride_weight": 0.05}}
+
+
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("train")
     done = tensiongym("train", "--timesteps", "512", "--num-envs", "2", "--scenario", "flat", "--eval-every", "256",
                       "--checkpoint-every", "256", "--eval-episodes", "2", "--seed", "3", "--out", str(out),
-                      "--no-progress")
+                      "--no-progress", "--config", json.dumps(REWARD))
     assert done.returncode == 0, done.stderr
     return out
 
@@ -48,7 +52,8 @@ def test_train_writes_a_loadable_model_its_statistics_and_logs(trained):
     rows = list(csv.DictReader((trained / "evaluations.csv").open()))
     assert [int(r["timesteps"]) for r in rows] == [256, 512]
     assert all(float(r["pid_L_err_rms_mm"]) > 0 for r in rows)
-    assert json.loads((trained / "config.json").read_text())["action_mode"] == "residual"
+    config = json.loads((trained / "config.json").read_text())
+    assert config["action_mode"] == "residual" and config["reward"] == REWARD["reward"]
 
 
 def test_train_resumes_from_its_checkpoint(trained, tmp_path):
@@ -115,6 +120,12 @@ def test_bench_measures_a_policy_like_the_controllers(trained, tmp_path, sim):
         (["train", "--num-envs", "0", "--out", "X"], "--num-envs = 0"),
         (["train", "--num-envs", "100000", "--timesteps", "10", "--out", "X"], "num_envs = 100000"),
         (["train", "--scenario", "d900", "--out", "X"], "speed must be in"),
+        (["train", "--config", "[1]", "--out", "X"], "must be a JSON object"),
+        (["train", "--config", "{x", "--out", "X"], "--config is not JSON"),
+        (["train", "--config", "@/nonexistent.json", "--out", "X"], "No such file"),
+        (["train", "--config", '{"action_mode": "valve"}', "--out", "X"], "--action-mode"),
+        (["train", "--config", '{"reward": {"peak_wieght": 1}}', "--timesteps", "10", "--out", "X"], "peak_wieght"),
+        (["train", "--config", '{"reward": {"ride_scale": -1}}', "--timesteps", "10", "--out", "X"], "ride_scale"),
     ],
 )
 def test_bad_arguments_fail_clearly(args, message, tmp_path):

@@ -88,6 +88,66 @@ fn reward_terms_sum_exactly_and_match_an_independent_recomputation() {
 }
 
 #[test]
+fn peak_tension_wheel_lift_and_ride_terms_match_an_independent_recomputation() {
+    // The obstacle course, where peaks, wheel lift and hull shocks happen.
+    let mut config = EnvConfig {
+        scenario: ScenarioConfig::Obstacles {
+            speed_kmh: 30.0,
+            duration: 10.0,
+        },
+        action_mode: ActionMode::Valve,
+        ..EnvConfig::default()
+    };
+    let w = &mut config.reward;
+    (w.peak_weight, w.peak_threshold, w.tension_scale) = (0.7, 40e3, 8e3);
+    (w.wheel_lift_weight, w.ride_weight, w.ride_scale) = (0.3, 0.2, 0.5);
+    let w = config.reward.clone();
+    let mut env = Env::valve_mode(config).unwrap();
+    env.reset(Some(1), &ResetOptions::default()).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(2);
+    let mut active = [0usize; 3];
+    loop {
+        let a = [rng.random_range(-0.2f32..0.2), rng.random_range(-0.2..0.2)];
+        let (_, t) = env.step(&a).unwrap();
+        let (i, terms) = (&t.info, t.info.reward_terms);
+        let peak: f64 = i
+            .span_tensions
+            .iter()
+            .map(|spans| {
+                let top = spans.iter().cloned().fold(f64::NAN, f64::max);
+                ((top - 40e3) / 8e3).max(0.0).powi(2)
+            })
+            .sum();
+        let off = f64::from(i.wheels_off[0] + i.wheels_off[1]);
+        let ride = (i.vertical_acceleration / 0.5).powi(2).min(100.0);
+        for (k, (term, expected)) in [
+            (terms.peak_tension, w.peak_weight * peak),
+            (terms.wheel_lift, w.wheel_lift_weight * off),
+            (terms.ride, w.ride_weight * ride),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            assert!(
+                (term + expected).abs() <= 1e-12 * expected.max(1.0),
+                "{k}: {term} vs −{expected}"
+            );
+            active[k] += usize::from(term < 0.0);
+        }
+        let sum: f64 = terms.values().iter().sum();
+        assert_eq!(t.reward.to_bits(), sum.to_bits());
+        if t.terminated || t.truncated {
+            break;
+        }
+    }
+    // Each term was exercised, so the comparisons above were not all 0 = 0.
+    assert!(
+        active.iter().all(|&n| n > 0),
+        "steps with each term active: {active:?}"
+    );
+}
+
+#[test]
 fn observations_stay_in_bounds_over_random_episodes() {
     // The training mix with every extra on, random valve commands (the
     // harshest mode: the idler slams into its stops).

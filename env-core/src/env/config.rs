@@ -161,6 +161,20 @@ pub struct RewardConfig {
     pub effort_rate_weight: f64,
     /// Penalty on the step a track derails.
     pub derailment_penalty: f64,
+    /// Weight of the peak-tension term (per side, per squared excess of the
+    /// highest upper-span tension over `peak_threshold`, in tension_scale
+    /// units). 0 (off) by default.
+    pub peak_weight: f64,
+    /// Upper-span tension above which the peak-tension term counts (N).
+    pub peak_threshold: f64,
+    /// Weight of the wheel-lift term (per road wheel out of contact with the
+    /// track, per agent step). 0 (off) by default.
+    pub wheel_lift_weight: f64,
+    /// Weight of the ride term (per squared normalised vertical acceleration
+    /// of the hull's centre of mass). 0 (off) by default.
+    pub ride_weight: f64,
+    /// Vertical acceleration that costs one unit in the ride term (m/s²).
+    pub ride_scale: f64,
 }
 
 impl Default for RewardConfig {
@@ -174,6 +188,11 @@ impl Default for RewardConfig {
             effort_weight: 0.01,
             effort_rate_weight: 0.01,
             derailment_penalty: 100.0,
+            peak_weight: 0.0,
+            peak_threshold: 50e3,
+            wheel_lift_weight: 0.0,
+            ride_weight: 0.0,
+            ride_scale: 1.0,
         }
     }
 }
@@ -356,11 +375,16 @@ impl EnvConfig {
             ("reward.effort_weight", r.effort_weight),
             ("reward.effort_rate_weight", r.effort_rate_weight),
             ("reward.derailment_penalty", r.derailment_penalty),
+            ("reward.peak_weight", r.peak_weight),
+            ("reward.peak_threshold", r.peak_threshold),
+            ("reward.wheel_lift_weight", r.wheel_lift_weight),
+            ("reward.ride_weight", r.ride_weight),
         ] {
             error::non_negative(field, w)?;
         }
         error::positive("reward.envelope_scale", r.envelope_scale)?;
         error::positive("reward.tension_scale", r.tension_scale)?;
+        error::positive("reward.ride_scale", r.ride_scale)?;
         range("reward.tension_band", r.tension_band, 0.0)?;
         let d = &self.randomisation;
         for (name, factor) in d.factors() {

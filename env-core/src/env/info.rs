@@ -93,7 +93,7 @@ pub fn info_columns() -> Vec<(String, &'static str)> {
 }
 
 /// Number of info columns.
-pub const INFO_LEN: usize = 5 + 2 * 3 + 2 * UPPER_SPANS + 2 * 5 + 9;
+pub const INFO_LEN: usize = RewardTerms::NAMES.len() + 2 * 3 + 2 * UPPER_SPANS + 2 * 5 + 9;
 
 impl StepInfo {
     /// The info for measurements `m`.

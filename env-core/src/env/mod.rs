@@ -232,12 +232,20 @@ impl TensionerController for Commanded<'_> {
 ///     − w_u   Σ_sides (spool / spool_max)²
 ///     − w_du  Σ_sides (Δspool / spool_max)²
 ///     − derailment_penalty · [derailed]
+///     − w_peak Σ_sides (max(0, max_spans T − peak_threshold) / tension_scale)²
+///     − w_lift Σ_sides (road wheels out of contact)
+///     − w_ride min(|a_z| / ride_scale, 10)²
 /// ```
 ///
 /// with the weights and scales of [`RewardConfig`] (defaults: w_env = 1,
 /// envelope_scale = 0.01 m, w_T = 0.1, band 10–80 kN, tension_scale = 10 kN,
-/// w_u = w_du = 0.01, derailment_penalty = 100). Δspool is the change since
-/// the previous agent step; an unmeasurable envelope counts as the cap.
+/// w_u = w_du = 0.01, derailment_penalty = 100; the last three terms are
+/// off: w_peak = w_lift = w_ride = 0, peak_threshold = 50 kN, ride_scale =
+/// 1 m/s²). Δspool is the change since the previous agent step; an
+/// unmeasurable envelope counts as the cap; a_z is the vertical
+/// acceleration of the hull's centre of mass. The last three terms aim at
+/// the benchmark's peak-tension, contact-loss and ride metrics, which the
+/// first two leave free (a 10–80 kN band lets peaks under 80 kN go unpaid).
 ///
 /// ## Starting State
 ///
@@ -270,7 +278,9 @@ impl TensionerController for Commanded<'_> {
 ///
 /// ## Version History
 ///
-/// - v0: initial version.
+/// - v0: initial version. Later, without changing any default reward: the
+///   peak-tension, wheel-lift and ride terms (weights 0 by default) and
+///   their `reward_*` info columns.
 pub struct Env {
     config: EnvConfig,
     digest: u64,

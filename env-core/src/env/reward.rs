@@ -5,9 +5,10 @@ use serde::{Deserialize, Serialize};
 use super::config::RewardConfig;
 use crate::vehicle::measure::Measurements;
 
-/// Largest normalised envelope error that the envelope term counts; an
-/// envelope that cannot be measured (NaN) counts as this.
-const ENVELOPE_CAP: f64 = 10.0;
+/// Largest normalised envelope error (and vertical acceleration) that the
+/// envelope (and ride) term counts; one that cannot be measured (NaN) counts
+/// as this.
+const CAP: f64 = 10.0;
 
 /// The reward's terms, each ≤ 0. [`RewardTerms::total`] is the reward.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -23,21 +24,40 @@ pub struct RewardTerms {
     pub effort_rate: f64,
     /// −derailment_penalty on a step that ends derailed, else 0.
     pub derailment: f64,
+    /// −w_peak Σ_sides (max(0, highest upper-span tension − peak_threshold) /
+    /// tension_scale)².
+    pub peak_tension: f64,
+    /// −w_lift Σ_sides (road wheels out of contact with the track).
+    pub wheel_lift: f64,
+    /// −w_ride min(|hull centre-of-mass vertical acceleration| / ride_scale,
+    /// 10)².
+    pub ride: f64,
 }
 
 impl RewardTerms {
     /// The terms' names, in [`RewardTerms::values`] order.
-    pub const NAMES: [&'static str; 5] =
-        ["envelope", "tension", "effort", "effort_rate", "derailment"];
+    pub const NAMES: [&'static str; 8] = [
+        "envelope",
+        "tension",
+        "effort",
+        "effort_rate",
+        "derailment",
+        "peak_tension",
+        "wheel_lift",
+        "ride",
+    ];
 
     /// The terms in [`RewardTerms::NAMES`] order.
-    pub fn values(&self) -> [f64; 5] {
+    pub fn values(&self) -> [f64; 8] {
         [
             self.envelope,
             self.tension,
             self.effort,
             self.effort_rate,
             self.derailment,
+            self.peak_tension,
+            self.wheel_lift,
+            self.ride,
         ]
     }
 
@@ -59,10 +79,12 @@ impl RewardTerms {
     ) -> Self {
         let mut envelope = 0.0;
         let mut tension = 0.0;
+        let mut peak = 0.0;
+        let mut wheels_off = 0usize;
         let [lo, hi] = config.tension_band;
         for s in &m.sides {
             // f64::min returns the cap for a NaN error too.
-            let e = (s.envelope_error.abs() / config.envelope_scale).min(ENVELOPE_CAP);
+            let e = (s.envelope_error.abs() / config.envelope_scale).min(CAP);
             envelope += e * e;
             // A span with no joint to measure (NaN) adds nothing.
             tension += s
@@ -71,6 +93,14 @@ impl RewardTerms {
                 .filter(|t| t.is_finite())
                 .map(|&t| (t - hi).max(0.0) + (lo - t).max(0.0))
                 .sum::<f64>();
+            // f64::max skips NaN spans; a side with none measured adds nothing.
+            let highest = s
+                .span_tensions
+                .iter()
+                .fold(f64::NEG_INFINITY, |a, &t| a.max(t));
+            let excess = ((highest - config.peak_threshold) / config.tension_scale).max(0.0);
+            peak += excess * excess;
+            wheels_off += s.wheel_contact.iter().filter(|c| !**c).count();
         }
         let square = |x: f64| x * x;
         let effort = spool.iter().map(|&u| square(u / spool_max)).sum::<f64>();
@@ -90,6 +120,10 @@ impl RewardTerms {
             } else {
                 0.0
             },
+            peak_tension: -config.peak_weight * peak,
+            wheel_lift: -config.wheel_lift_weight * wheels_off as f64,
+            ride: -config.ride_weight
+                * square((m.vertical_acceleration.abs() / config.ride_scale).min(CAP)),
         }
     }
 }

@@ -46,7 +46,29 @@ def add_parser(commands: Any) -> None:
     p.add_argument("--server", help="a running server's name (default: a private one)")
     p.add_argument("--threads", type=int, default=0, help="the batch's threads on the server (0: all cores)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--config", type=_json_object, default={},
+                   help="env config sections as a JSON object (or @FILE), e.g. "
+                        "'{\"reward\": {\"peak_weight\": 0.3}}'; a \"scenario\" object is merged "
+                        "over --scenario's")
     p.set_defaults(run=run)
+
+
+def _json_object(text: str) -> dict[str, Any]:
+    """``--config``'s value: a JSON object, inline or ``@FILE``."""
+    source = "--config"
+    if text.startswith("@"):
+        source = f"--config file {text[1:]}"
+        try:
+            text = Path(text[1:]).read_text()
+        except OSError as e:
+            raise argparse.ArgumentTypeError(f"{source}: {e.strerror}") from e
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise argparse.ArgumentTypeError(f"{source} is not JSON: {e}") from e
+    if not isinstance(value, dict):
+        raise argparse.ArgumentTypeError(f"{source} must be a JSON object, not {type(value).__name__}")
+    return value
 
 
 def _check(args: argparse.Namespace) -> dict[str, Any]:
@@ -58,7 +80,14 @@ def _check(args: argparse.Namespace) -> dict[str, Any]:
         raise ValueError(f"--seed = {args.seed}: must be ≥ 0")
     if args.resume and not (args.out / "checkpoint.zip").is_file():
         raise FileNotFoundError(f"--resume: no checkpoint in {args.out}")
-    return {"action_mode": args.action_mode, "scenario": scenarios.config(args.scenario)}
+    extra = dict(args.config)
+    if "action_mode" in extra:
+        raise ValueError("--config: set the action mode with --action-mode, not in --config")
+    scenario = scenarios.config(args.scenario)
+    overrides = extra.pop("scenario", {})
+    if not isinstance(overrides, dict):
+        raise ValueError(f"--config: \"scenario\" must be an object, not {overrides!r}")
+    return {**extra, "action_mode": args.action_mode, "scenario": {**scenario, **overrides}}
 
 
 def _evaluate(envs: Any, normalize: Any, policy: Any, episodes: int) -> list[dict[str, float]]:
