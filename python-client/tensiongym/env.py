@@ -52,8 +52,10 @@ class TensionerEnv(gym.Env[np.ndarray, np.ndarray]):
 
     ## Rewards
 
-    The negative sum of five named penalties (envelope error, tension band,
-    effort, effort rate, derailment), each in ``info`` as ``reward_*``.
+    The negative sum of eight named penalties (envelope error, tension band,
+    effort, effort rate, derailment; and, with weight 0 unless the ``reward``
+    config sets one, peak upper-span tension, wheel lift, ride), each in
+    ``info`` as ``reward_*``.
 
     ## Starting State
 
