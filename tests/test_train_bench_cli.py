@@ -30,7 +30,7 @@ def trained(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("train")
     done = tensiongym("train", "--timesteps", "512", "--num-envs", "2", "--scenario", "flat", "--eval-every", "256",
                       "--checkpoint-every", "256", "--eval-episodes", "2", "--seed", "3", "--out", str(out),
-                      "--no-progress", "--config", json.dumps(REWARD))
+                      "--no-progress", "--config", json.dumps(REWARD), "--policy-kwargs", '{"log_std_init": -1.5}')
     assert done.returncode == 0, done.stderr
     return out
 
@@ -46,6 +46,9 @@ def test_train_writes_a_loadable_model_its_statistics_and_logs(trained):
     assert any((trained / "tb").rglob("events.out.tfevents.*")), "TensorBoard logs"
     model = PPO.load(trained / "model.zip", device="cpu")
     assert model.observation_space.shape == (48,)
+    # --policy-kwargs reached SB3: the action noise started at e^−1.5 (two
+    # updates of 512 steps move it by far less than 0.2).
+    assert abs(float(model.policy.log_std.mean()) + 1.5) < 0.2
     with (trained / "vecnormalize.pkl").open("rb") as f:
         stats = pickle.load(f)
     assert stats.obs_rms.mean.shape == (48,) and stats.obs_rms.count > 512
@@ -126,6 +129,7 @@ def test_bench_measures_a_policy_like_the_controllers(trained, tmp_path, sim):
         (["train", "--config", '{"action_mode": "valve"}', "--out", "X"], "--action-mode"),
         (["train", "--config", '{"reward": {"peak_wieght": 1}}', "--timesteps", "10", "--out", "X"], "peak_wieght"),
         (["train", "--config", '{"reward": {"ride_scale": -1}}', "--timesteps", "10", "--out", "X"], "ride_scale"),
+        (["train", "--policy-kwargs", '{"nonsense": 1}', "--timesteps", "10", "--out", "X"], "--policy-kwargs"),
     ],
 )
 def test_bad_arguments_fail_clearly(args, message, tmp_path):

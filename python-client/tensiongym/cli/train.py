@@ -50,14 +50,17 @@ def add_parser(commands: Any) -> None:
                    help="env config sections as a JSON object (or @FILE), e.g. "
                         "'{\"reward\": {\"peak_weight\": 0.3}}'; a \"scenario\" object is merged "
                         "over --scenario's")
+    p.add_argument("--policy-kwargs", type=lambda text: _json_object(text, "--policy-kwargs"), default={},
+                   help="SB3 policy_kwargs as a JSON object (or @FILE), e.g. '{\"log_std_init\": -1.5}' "
+                        "(a smaller initial action noise, so that a residual policy starts near the PID)")
     p.set_defaults(run=run)
 
 
-def _json_object(text: str) -> dict[str, Any]:
-    """``--config``'s value: a JSON object, inline or ``@FILE``."""
-    source = "--config"
+def _json_object(text: str, option: str = "--config") -> dict[str, Any]:
+    """A JSON-object option's value, inline or ``@FILE``."""
+    source = option
     if text.startswith("@"):
-        source = f"--config file {text[1:]}"
+        source = f"{option} file {text[1:]}"
         try:
             text = Path(text[1:]).read_text()
         except OSError as e:
@@ -205,8 +208,11 @@ def run(args: argparse.Namespace) -> int:
         else:
             envs = VecNormalize(monitored, norm_obs=True, norm_reward=True, clip_obs=10.0)
             kwargs: dict[str, Any] = {"n_steps": 256, "batch_size": 256} if args.algo == "ppo" else {}
-            model = algo("MlpPolicy", envs, seed=args.seed, device="cpu", tensorboard_log=str(out / "tb"),
-                         verbose=0, **kwargs)
+            try:
+                model = algo("MlpPolicy", envs, seed=args.seed, device="cpu", tensorboard_log=str(out / "tb"),
+                             verbose=0, policy_kwargs=args.policy_kwargs or None, **kwargs)
+            except TypeError as e:  # an argument the policy class does not take
+                raise ValueError(f"--policy-kwargs {json.dumps(args.policy_kwargs)}: {e}") from e
         pid = _summary(_evaluate(pid_env, None, None, args.eval_episodes))
         print(f"envelope PID on the held-out seeds: return {pid['return']:.1f}, "
               f"RMS |L − L0| {pid['L_err_rms_mm']:.2f} mm, peak upper span {pid['peak_upper_span_kN']:.1f} kN")
