@@ -48,7 +48,7 @@ def test_train_writes_a_loadable_model_its_statistics_and_logs(trained):
     assert model.observation_space.shape == (48,)
     # --policy-kwargs reached SB3: the action noise started at e^−1.5 (two
     # updates of 512 steps move it by far less than 0.2).
-    assert abs(float(model.policy.log_std.mean()) + 1.5) < 0.2
+    assert abs(float(model.policy.log_std.detach().mean()) + 1.5) < 0.2
     with (trained / "vecnormalize.pkl").open("rb") as f:
         stats = pickle.load(f)
     assert stats.obs_rms.mean.shape == (48,) and stats.obs_rms.count > 512
