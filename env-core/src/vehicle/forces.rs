@@ -217,25 +217,9 @@ impl Vehicle {
         let (q, rest) = y.split_at(nq);
         let (v, h) = rest.split_at(nq);
         scratch.force.clear();
-        scratch.force.resize(nq, 0.0);
+        scratch.force.extend_from_slice(&self.gravity_force);
         let force = &mut scratch.force;
         let p = self.params();
-        let g = p.hull.gravity;
-
-        // Gravity on every translational coordinate.
-        force[HULL_Z] -= self.mass[HULL_Z] * g;
-        for side in SIDES {
-            let [_, sz, _] = layout.shoes(side);
-            for i in 0..layout.shoes {
-                force[sz + i] -= self.mass[sz + i] * g;
-            }
-            let [_, az, _] = layout.arms(side);
-            for k in 0..ROAD_WHEELS {
-                force[az + k] -= self.mass[az + k] * g;
-            }
-            let [_, iz, _] = layout.idler(side);
-            force[iz] -= self.mass[iz] * g;
-        }
 
         for (s, side) in SIDES.into_iter().enumerate() {
             let frame = HullFrame::new(self, q, v, side);

@@ -119,6 +119,10 @@ pub struct Vehicle {
     pub inverse_mass: Vec<f64>,
     /// Mass (or inertia) of every coordinate of q.
     pub mass: Vec<f64>,
+    /// Gravity's generalised force on every coordinate of q: −m g on the
+    /// vertical coordinates of the hull, shoes, road arms and idlers (N),
+    /// 0 elsewhere; every force evaluation starts from it.
+    pub gravity_force: Vec<f64>,
 }
 
 impl Vehicle {
@@ -181,6 +185,20 @@ impl Vehicle {
             mass[layout.sprocket(side)] = p.drive.sprocket_inertia;
         }
         let inverse_mass = mass.iter().map(|m| 1.0 / m).collect();
+        let mut gravity_force = vec![0.0; layout.nq()];
+        let weight = |i: usize| -(mass[i] * p.hull.gravity);
+        gravity_force[layout::HULL_Z] = weight(layout::HULL_Z);
+        for side in SIDES {
+            let [_, sz, _] = layout.shoes(side);
+            let [_, az, _] = layout.arms(side);
+            let [_, iz, _] = layout.idler(side);
+            for i in (sz..sz + layout.shoes)
+                .chain(az..az + ROAD_WHEELS)
+                .chain([iz])
+            {
+                gravity_force[i] = weight(i);
+            }
+        }
         let critical = |k: f64, m: f64, zeta: f64| 2.0 * zeta * (k * m).sqrt();
         let l0 = g
             .envelope(t, &g.design_road_wheels(), t.theta0)
@@ -231,6 +249,7 @@ impl Vehicle {
             l0,
             inverse_mass,
             mass,
+            gravity_force,
             layout,
             params,
         })

@@ -193,7 +193,7 @@ impl Sim {
                 }
             }
         }
-        if let Some(i) = self.y.iter().position(|x| !x.is_finite()) {
+        if let Some(i) = first_non_finite(&self.y) {
             let value = self.y[i];
             self.y.copy_from_slice(&self.previous);
             return Err(SimError::NonFinite {
@@ -225,5 +225,20 @@ impl Sim {
             Some(&mut probe),
         );
         (dy, probe)
+    }
+}
+
+/// The index of the first non-finite value of `y`, if any. A branch-free
+/// scan (an OR of the exponent-all-ones test, which vectorises) runs every
+/// step; the search only when it finds one.
+fn first_non_finite(y: &[f64]) -> Option<usize> {
+    const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
+    let any = y
+        .iter()
+        .fold(false, |any, x| any | (x.to_bits() & EXPONENT == EXPONENT));
+    if any {
+        y.iter().position(|x| !x.is_finite())
+    } else {
+        None
     }
 }
