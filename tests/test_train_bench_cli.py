@@ -59,19 +59,34 @@ def test_train_writes_a_loadable_model_its_statistics_and_logs(trained):
     assert config["action_mode"] == "residual" and config["reward"] == REWARD["reward"]
 
 
-def test_train_resumes_from_its_checkpoint(trained, tmp_path):
+def resume(trained: Path, out: Path, config: dict) -> subprocess.CompletedProcess[str]:
     import shutil
 
-    out = tmp_path / "resumed"
     shutil.copytree(trained, out)
     done = tensiongym("train", "--resume", "--timesteps", "256", "--num-envs", "2", "--scenario", "flat",
                       "--eval-every", "256", "--checkpoint-every", "256", "--eval-episodes", "2", "--out", str(out),
-                      "--no-progress")
+                      "--no-progress", "--config", json.dumps(config))
     assert done.returncode == 0, done.stderr
+    return done
+
+
+def test_train_resumes_from_its_checkpoint(trained, tmp_path):
+    out = tmp_path / "resumed"
+    done = resume(trained, out, REWARD)
+    assert "chosen afresh" not in done.stdout
     rows = list(csv.DictReader((out / "evaluations.csv").open()))
     # PPO collects whole rollouts (256 steps × 2 envs), so 256 more steps
     # are one more rollout of 512; the count goes on from the checkpoint's.
     assert [int(r["timesteps"]) for r in rows] == [256, 512, 768, 1024]
+
+
+def test_a_resume_with_another_reward_chooses_its_best_model_afresh(trained, tmp_path):
+    # A far harsher reward than REWARD's, so that its returns fall below
+    # every old one: its first evaluation must still become the best.
+    out = tmp_path / "resumed"
+    done = resume(trained, out, {"reward": {"peak_weight": 50.0, "peak_threshold": 0.0}})
+    assert "chosen afresh" in done.stdout
+    assert (out / "best_model.zip").read_bytes() != (trained / "best_model.zip").read_bytes()
 
 
 def test_bench_measures_a_policy_like_the_controllers(trained, tmp_path, sim):

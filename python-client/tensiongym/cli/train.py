@@ -178,7 +178,13 @@ def run(args: argparse.Namespace) -> int:
     torch.set_num_threads(1)  # the physics needs the cores more than a small MLP
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
-    (out / "config.json").write_text(json.dumps(config, indent=2) + "\n")
+    saved = out / "config.json"
+    # Returns under another reward are not comparable: a resume with a
+    # changed env config keeps the best model only from its own evaluations.
+    same_config = args.resume and saved.is_file() and json.loads(saved.read_text()) == config
+    if args.resume and not same_config:
+        print(f"--resume with an env config other than {saved}'s: the best model is chosen afresh")
+    saved.write_text(json.dumps(config, indent=2) + "\n")
     (out / "command.txt").write_text(shlex.join(["tensiongym", *sys.argv[1:]]) + "\n")
     # One server for the training, evaluation and PID batches.
     private = PrivateServer() if args.server is None else None
@@ -218,7 +224,7 @@ def run(args: argparse.Namespace) -> int:
               f"RMS |L − L0| {pid['L_err_rms_mm']:.2f} mm, peak upper span {pid['peak_upper_span_kN']:.1f} kN")
         evaluations = out / "evaluations.csv"
         best = {"return": -np.inf}
-        if args.resume and evaluations.is_file():
+        if same_config and evaluations.is_file():
             best["return"] = max(float(r["return"]) for r in csv.DictReader(evaluations.open()))
 
         def act(obs: np.ndarray) -> np.ndarray:
