@@ -109,6 +109,18 @@ fn config() -> Value {
     })
 }
 
+/// Creates a batch of `num_envs` envs of [`config`] on `c`; returns its id.
+fn create(c: &Connection, num_envs: usize) -> u64 {
+    let spec = c
+        .call(
+            Command::Create,
+            0,
+            &json!({"config": config(), "num_envs": num_envs}),
+        )
+        .unwrap();
+    spec["batch"].as_u64().unwrap()
+}
+
 #[test]
 fn a_client_steps_a_batch_bit_identically_to_an_in_process_one() {
     let name = format!("tensiongym-test-{}-a", std::process::id());
@@ -290,14 +302,7 @@ fn a_spinning_transport_only_server_answers_with_the_reset_state() {
     let mut c = connect(&name);
     c.set_spin(Duration::from_micros(50));
     c.set_timeout(Duration::from_secs(5));
-    let spec = c
-        .call(
-            Command::Create,
-            0,
-            &json!({"config": config(), "num_envs": 3}),
-        )
-        .unwrap();
-    let batch = spec["batch"].as_u64().unwrap();
+    let batch = create(&c, 3);
     let reset = c.call(Command::Reset, batch, &json!({"seed": 4})).unwrap();
     let observations: Vec<f32> = serde_json::from_value(reset["observations"].clone()).unwrap();
     let mut stepper = c.stepper(batch).unwrap();
@@ -398,14 +403,7 @@ fn a_killed_clients_batch_is_freed() {
     let name = format!("tensiongym-test-{}-k", std::process::id());
     let server = Server::start(&name);
     let staying = connect(&name);
-    let kept = staying
-        .call(
-            Command::Create,
-            0,
-            &json!({"config": config(), "num_envs": 1}),
-        )
-        .unwrap();
-    let kept = kept["batch"].as_u64().unwrap();
+    let kept = create(&staying, 1);
     let mut child = Process::new(std::env::current_exe().unwrap())
         .args([
             "--exact",
@@ -528,14 +526,7 @@ fn sigterm_stops_a_server_busy_with_a_stepping_client() {
     // A client stepping without pause: the server never leaves its loop.
     let client = std::thread::spawn(move || {
         let c = connect(&client_name);
-        let spec = c
-            .call(
-                Command::Create,
-                0,
-                &json!({"config": config(), "num_envs": 1}),
-            )
-            .unwrap();
-        let batch = spec["batch"].as_u64().unwrap();
+        let batch = create(&c, 1);
         c.call(Command::Reset, batch, &json!({"seed": 1})).unwrap();
         let mut stepper = c.stepper(batch).unwrap();
         let mut steps = 0u64;
