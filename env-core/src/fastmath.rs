@@ -12,10 +12,23 @@ const PIO2_1: f64 = 1.570_796_326_734_125_6; // first 33 bits of π/2
 const PIO2_2: f64 = 6.077_100_506_506_192e-11; // next 33 bits
 const PIO2_3: f64 = 2.022_266_248_795_950_7e-21; // the rest
 
+/// 1.5 · 2⁵²: adding it to |y| < 2⁵¹ rounds y to the nearest integer (ties to
+/// even) and leaves that integer in the low bits of the sum.
+const ROUNDER: f64 = 6_755_399_441_055_744.0;
+
+/// The integer nearest `y` (ties to even), as a float and as the low bits of
+/// an integer, for |y| < 2⁵¹. Plain adds, where `f64::round` is a libm call on
+/// baseline x86-64 that keeps loops around it from vectorising.
+#[inline(always)]
+pub fn round_with_bits(y: f64) -> (f64, u64) {
+    let shifted = y + ROUNDER;
+    (shifted - ROUNDER, shifted.to_bits())
+}
+
 /// sin and cos of `x`.
 #[inline(always)]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    let k = (x * FRAC_2_PI).round();
+    let (k, q) = round_with_bits(x * FRAC_2_PI);
     let r = ((x - k * PIO2_1) - k * PIO2_2) - k * PIO2_3;
     let r2 = r * r;
     // sin r = r (1 − r²/3! + r⁴/5! − …), cos r = 1 − r²/2! + r⁴/4! − …
@@ -40,7 +53,6 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     // Quadrant k mod 4 rotates (s, c) by k·π/2: odd quadrants swap them,
     // and the sign bits flip for sin in quadrants 2, 3 and for cos in 1, 2.
     // Bit selection rather than branches, so the loop vectorises.
-    let q = (k as i64) as u64;
     let swap = (q & 1).wrapping_neg();
     let (sb, cb) = (s.to_bits(), c.to_bits());
     let sin_bits = (sb & !swap) | (cb & swap);
