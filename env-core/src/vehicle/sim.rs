@@ -59,7 +59,8 @@ pub struct Sim {
     scratch: Scratch,
     rk4: Rk4,
     dy: Vec<f64>,
-    previous: Vec<f64>,
+    /// The step being computed; swapped with `y` when it is finite.
+    next: Vec<f64>,
 }
 
 impl Sim {
@@ -74,7 +75,7 @@ impl Sim {
         }
         Ok(Self {
             dy: vec![0.0; expected],
-            previous: vec![0.0; expected],
+            next: vec![0.0; expected],
             vehicle,
             road,
             y,
@@ -149,19 +150,24 @@ impl Sim {
         {
             self.candidates.refresh(&self.vehicle, &self.y, &self.road);
         }
-        self.previous.copy_from_slice(&self.y);
+        // The step is written into `next` and swapped in only once it is
+        // finite, so a failed step leaves the state as it was.
         let vehicle = &*self.vehicle;
         let (road, candidates, scratch, relax) =
             (&*self.road, &self.candidates, &mut self.scratch, self.relax);
+        let next = &mut self.next;
         match integration.scheme {
-            Scheme::Rk4 => self.rk4.step(
-                |_, y, dy| {
-                    vehicle.derivative(y, inputs, road, candidates, scratch, dy, relax, None)
-                },
-                self.time,
-                &mut self.y,
-                h,
-            ),
+            Scheme::Rk4 => {
+                next.copy_from_slice(&self.y);
+                self.rk4.step(
+                    |_, y, dy| {
+                        vehicle.derivative(y, inputs, road, candidates, scratch, dy, relax, None)
+                    },
+                    self.time,
+                    next,
+                    h,
+                )
+            }
             Scheme::Symplectic => {
                 // Semi-implicit Euler: v += h a(q, v, p); q += h v_new; then
                 // the hydraulic states from the new motion, p += h ṗ(q_new,
@@ -178,30 +184,36 @@ impl Sim {
                     None,
                 );
                 let nq = vehicle.layout().nq();
+                let (q, rest) = self.y.split_at(nq);
+                let (v, hydraulic) = rest.split_at(nq);
+                let (next_q, next_rest) = next.split_at_mut(nq);
+                let (next_v, next_hydraulic) = next_rest.split_at_mut(nq);
+                for ((((nv, nq), v), q), a) in next_v
+                    .iter_mut()
+                    .zip(next_q.iter_mut())
+                    .zip(v)
+                    .zip(q)
+                    .zip(&self.dy[nq..2 * nq])
                 {
-                    let (q, rest) = self.y.split_at_mut(nq);
-                    let v = &mut rest[..nq];
-                    for ((v, q), a) in v.iter_mut().zip(q.iter_mut()).zip(&self.dy[nq..2 * nq]) {
-                        *v += h * a;
-                        *q += h * *v;
-                    }
+                    *nv = v + h * a;
+                    *nq = q + h * *nv;
                 }
+                next_hydraulic.copy_from_slice(hydraulic);
                 let mut rates = [0.0; 4];
-                vehicle.hydraulic_rates(&self.y, inputs, &mut rates);
-                for (x, rate) in self.y[2 * nq..].iter_mut().zip(rates) {
+                vehicle.hydraulic_rates(next, inputs, &mut rates);
+                for (x, rate) in next[2 * nq..].iter_mut().zip(rates) {
                     *x += h * rate;
                 }
             }
         }
-        if let Some(i) = first_non_finite(&self.y) {
-            let value = self.y[i];
-            self.y.copy_from_slice(&self.previous);
+        if let Some(i) = first_non_finite(&self.next) {
             return Err(SimError::NonFinite {
                 time: self.time + h,
                 coordinate: self.vehicle.layout().name(i),
-                value,
+                value: self.next[i],
             });
         }
+        std::mem::swap(&mut self.y, &mut self.next);
         self.time += h;
         self.steps += 1;
         Ok(())
@@ -229,14 +241,19 @@ impl Sim {
 }
 
 /// The index of the first non-finite value of `y`, if any. A branch-free
-/// scan (an OR of the exponent-all-ones test, which vectorises) runs every
-/// step; the search only when it finds one.
+/// scan runs every step (0 · x is NaN exactly when x is ±∞ or NaN, and NaN
+/// survives any sum; four lanes, so it vectorises); the search only when it
+/// finds one.
 fn first_non_finite(y: &[f64]) -> Option<usize> {
-    const EXPONENT: u64 = 0x7ff0_0000_0000_0000;
-    let any = y
-        .iter()
-        .fold(false, |any, x| any | (x.to_bits() & EXPONENT == EXPONENT));
-    if any {
+    let mut lanes = [0.0f64; 4];
+    let chunks = y.chunks_exact(4);
+    let tail: f64 = chunks.remainder().iter().map(|x| 0.0 * x).sum();
+    for c in chunks {
+        for (lane, x) in lanes.iter_mut().zip(c) {
+            *lane += 0.0 * x;
+        }
+    }
+    if (lanes.iter().sum::<f64>() + tail).is_nan() {
         y.iter().position(|x| !x.is_finite())
     } else {
         None
