@@ -396,7 +396,13 @@ impl Vehicle {
             } else if depth > e {
                 let along = half_pitch.copysign(u);
                 let d = rel - along * t - e * inward;
-                let dist = d.norm();
+                let dist_squared = d.norm_squared();
+                // Most candidates miss the surface's end by far: without a
+                // probe asking for the gap, skip them before the root.
+                if probe.is_none() && dist_squared >= w.radius * w.radius {
+                    continue;
+                }
+                let dist = dist_squared.sqrt();
                 (dist - w.radius, d / dist, along)
             } else {
                 continue;
