@@ -50,6 +50,19 @@ def test_env_passes_gymnasium_and_sb3_checkers(server_name, mode):
         assert list(info) == [c["name"] for c in env.spec_table["info_columns"]]
 
 
+def test_the_action_filter_passes_through_and_is_observed(server_name):
+    # τ = T = 0.01 s: α = 1/2, so a held action of ±1 reads ±1/2, ±3/4.
+    with tensiongym.TensionerEnv(server=server_name, scenario=FLAT, action_mode="valve",
+                                 action_time_constant=0.01) as env:
+        assert env.observation_space.shape == (50,)
+        env.reset(seed=0)
+        for expected in (0.5, 0.75):
+            obs, *_ = env.step(np.array([1.0, -1.0], dtype=np.float32))
+            assert obs[-2:].tolist() == [expected, -expected]
+    with pytest.raises(tensiongym.InvalidConfig, match="action_time_constant = -1"):
+        tensiongym.TensionerEnv(server=server_name, scenario=FLAT, action_time_constant=-1.0)
+
+
 def rollout(env, seed, steps=8):
     obs, _ = env.reset(seed=seed)
     out = [obs]

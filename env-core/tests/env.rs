@@ -529,3 +529,77 @@ fn set_config_changes_future_resets_only_where_allowed() {
             .contains("envelope_scale = -1")
     );
 }
+
+#[test]
+fn the_action_filter_is_a_first_order_lag_the_env_observes_and_snapshots() {
+    // τ = control period: α = T / (τ + T) = 1/2 exactly.
+    let mut config = flat(1.0);
+    config.action_time_constant = config.control_period;
+    let mut env = Env::valve_mode(config.clone()).unwrap();
+    let n = env.features().len();
+    assert_eq!(n, Env::valve_mode(flat(1.0)).unwrap().features().len() + 2);
+    let names: Vec<_> = env.features()[n - 2..]
+        .iter()
+        .map(|f| f.name.clone())
+        .collect();
+    assert_eq!(names, ["action_filtered_left", "action_filtered_right"]);
+
+    // Against an unfiltered env driven with the filter's output, computed
+    // here: actions in eighths keep every value exact in f32 for 16 steps,
+    // so the two runs must agree bit for bit (observations less the filter
+    // features, and rewards).
+    let mut plain = Env::valve_mode(flat(1.0)).unwrap();
+    let (obs, _) = env.reset(Some(5), &ResetOptions::default()).unwrap();
+    assert_eq!(&obs[n - 2..], &[0.0, 0.0]);
+    plain.reset(Some(5), &ResetOptions::default()).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    let mut f = [0.0f64; 2];
+    for _ in 0..16 {
+        let a = [0, 1].map(|_| rng.random_range(-8i32..=8) as f32 / 8.0);
+        for s in 0..2 {
+            f[s] += 0.5 * (f64::from(a[s]) - f[s]);
+        }
+        let (obs, t) = env.step(&a).unwrap();
+        let (plain_obs, plain_t) = plain.step(&f.map(|x| x as f32)).unwrap();
+        assert_eq!(f.map(|x| x as f32), [obs[n - 2], obs[n - 1]]);
+        assert_eq!(bits(&obs[..n - 2]), bits(&plain_obs));
+        assert_eq!(t.reward.to_bits(), plain_t.reward.to_bits());
+    }
+
+    // A held action is approached geometrically: f_k = a (1 − (1 − α)^k).
+    let mut config = flat(1.0);
+    config.action_time_constant = 0.02;
+    let alpha = config.control_period / (0.02 + config.control_period);
+    let mut env = Env::valve_mode(config.clone()).unwrap();
+    env.reset(Some(5), &ResetOptions::default()).unwrap();
+    for k in 1..=10 {
+        let (obs, _) = env.step(&[0.6, -0.4]).unwrap();
+        let lag = 1.0 - (1.0 - alpha).powi(k);
+        assert!((f64::from(obs[n - 2]) - 0.6 * lag).abs() < 1e-6, "step {k}");
+        assert!((f64::from(obs[n - 1]) + 0.4 * lag).abs() < 1e-6, "step {k}");
+    }
+    // The filter's state is in the snapshot.
+    let bytes = env.snapshot().unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    let original = roll(&mut env, &mut rng, 20);
+    let mut restored = Env::valve_mode(config.clone()).unwrap();
+    restored.restore(&bytes).unwrap();
+    assert_eq!(
+        original,
+        roll(&mut restored, &mut ChaCha8Rng::seed_from_u64(4), 20)
+    );
+
+    // Bad values name the field; the filter cannot change under a live env.
+    let mut bad = flat(1.0);
+    bad.action_time_constant = -0.1;
+    let e = Env::valve_mode(bad).unwrap_err().to_string();
+    assert!(e.contains("action_time_constant = -0.1"), "{e}");
+    let mut other = config;
+    other.action_time_constant = 0.05;
+    assert!(matches!(
+        restored.set_config(other),
+        Err(EnvError::FixedSection {
+            section: "action_time_constant"
+        })
+    ));
+}

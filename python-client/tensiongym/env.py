@@ -41,14 +41,18 @@ class TensionerEnv(gym.Env[np.ndarray, np.ndarray]):
     depends on ``action_mode``: ``"valve"`` the spool opening as a fraction
     of its limit; ``"setpoint"`` (default) an idler-angle setpoint for the
     server's servo PID; ``"residual"`` a correction added to the paper's
-    envelope PID, scaled by ``residual_scale``.
+    envelope PID, scaled by ``residual_scale``. With
+    ``action_time_constant`` τ > 0 (s) the tensioners act on the action
+    low-passed by a first-order filter (f ← f + α (a − f), α = T / (τ + T)
+    for the control period T), whose output ends the observation.
 
     ## Observation Space
 
     ``Box(-10, 10, (n,), float32)``: normalised features ((value − offset) /
     scale, clipped to ±10) whose names, units, offsets and scales are in
     ``env.spec_table`` (48 base features, plus the road preview, noise and
-    privileged extras of the ``observation`` config).
+    privileged extras of the ``observation`` config, and the action filter's
+    two outputs when it is on).
 
     ## Rewards
 

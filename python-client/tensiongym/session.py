@@ -22,6 +22,7 @@ CONFIG_KEYS = (
     "action_mode",
     "control_period",
     "residual_scale",
+    "action_time_constant",
     "observation",
     "reward",
     "randomisation",

@@ -299,6 +299,12 @@ pub struct EnvConfig {
     /// In `residual` mode, the largest residual as a fraction of
     /// `hydraulics.spool_max`.
     pub residual_scale: f64,
+    /// Time constant τ of a first-order low-pass filter on the agent's
+    /// action (s), for a smoother valve than a policy's step-to-step jitter:
+    /// each step applies f ← f + α (a − f), α = control_period / (τ +
+    /// control_period), f = 0 at reset, and the observation gains f as
+    /// `action_filtered_*`. 0 (the default) applies the action as given.
+    pub action_time_constant: f64,
     /// Observation extras.
     pub observation: ObservationConfig,
     /// Reward weights.
@@ -355,6 +361,7 @@ impl EnvConfig {
             ));
         }
         error::non_negative("residual_scale", self.residual_scale)?;
+        error::non_negative("action_time_constant", self.action_time_constant)?;
         self.validate_scenario()?;
         let o = &self.observation;
         if o.road_preview {
@@ -509,6 +516,7 @@ impl Default for EnvConfig {
             action_mode: ActionMode::default(),
             control_period: 0.01,
             residual_scale: 0.2,
+            action_time_constant: 0.0,
             observation: ObservationConfig::default(),
             reward: RewardConfig::default(),
             randomisation: Randomisation::default(),

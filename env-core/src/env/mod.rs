@@ -126,6 +126,9 @@ struct Episode {
     steps: u64,
     /// Spool acting at the end of the last agent step (m).
     spool: [f64; 2],
+    /// The action filter's output, per side (action units, ±1); see
+    /// `EnvConfig::action_time_constant`.
+    filtered_action: [f64; 2],
     done: bool,
     metrics: EpisodeMetrics,
 }
@@ -147,6 +150,7 @@ struct EpisodeState {
     controller: Vec<f64>,
     steps: u64,
     spool: [f64; 2],
+    filtered_action: [f64; 2],
     done: bool,
     metrics: EpisodeMetrics,
 }
@@ -191,6 +195,10 @@ impl TensionerController for Commanded<'_> {
 /// | `setpoint` (default) | idler-arm reference θ0 + a · Δθmax (20°), tracked by a servo PID at the physics rate | rad |
 /// | `residual` | a · residual_scale · spool_max added to the paper's envelope PID's spool command | m |
 ///
+/// With `action_time_constant` τ > 0 (s) the tensioners act on a low-passed
+/// action instead: f ← f + α (a − f) each agent step, α = control_period /
+/// (τ + control_period), f = 0 at reset; the observation then ends with f.
+///
 /// ## Observation Space
 ///
 /// `Box(-10, 10, (n,), float32)`; every feature is (value − offset) / scale,
@@ -218,8 +226,10 @@ impl TensionerController for Commanded<'_> {
 /// to the height under it (/ 0.1 m); `observation.privileged` adds the
 /// randomisation factors, the slack, and per side θref − θ, the wheel and
 /// idler gaps, the lower-run tension and the chain length, then heave and
-/// roll (for asymmetric critics). `observation.noise_std` adds Gaussian
-/// noise to every normalised feature before clipping.
+/// roll (for asymmetric critics); `action_time_constant` > 0 adds
+/// `action_filtered_{left,right}`, the filter's output (action units, /1).
+/// `observation.noise_std` adds Gaussian noise to every normalised feature
+/// before clipping.
 ///
 /// ## Rewards
 ///
@@ -271,16 +281,18 @@ impl TensionerController for Commanded<'_> {
 /// [`EnvConfig`], all with defaults: `vehicle` (the reference vehicle),
 /// `scenario` (`train`: class B–E, 10–40 km/h, 0–3 bumps, 100 m),
 /// `action_mode` (`setpoint`), `control_period` (0.01 s, a whole number of
-/// physics steps), `residual_scale` (0.2), `observation`, `reward`,
+/// physics steps), `residual_scale` (0.2), `action_time_constant` (0 s,
+/// off), `observation`, `reward`,
 /// `randomisation` (off), `initial`. Seeding: `reset(Some(seed))` reseeds
 /// the env's RNG (ChaCha8); an env never seeded starts from seed 0. The same
 /// seed and options give a bit-identical episode.
 ///
 /// ## Version History
 ///
-/// - v0: initial version. Later, without changing any default reward: the
+/// - v0: initial version. Later, without changing any default: the
 ///   peak-tension, wheel-lift and ride terms (weights 0 by default) and
-///   their `reward_*` info columns.
+///   their `reward_*` info columns; the action filter
+///   (`action_time_constant`, off by default; snapshot format 2).
 pub struct Env {
     config: EnvConfig,
     digest: u64,
@@ -363,6 +375,10 @@ impl Env {
             ("action_mode", config.action_mode == c.action_mode),
             ("control_period", config.control_period == c.control_period),
             ("residual_scale", config.residual_scale == c.residual_scale),
+            (
+                "action_time_constant",
+                config.action_time_constant == c.action_time_constant,
+            ),
             ("observation", config.observation == c.observation),
         ];
         if let Some((section, _)) = fixed.iter().find(|(_, same)| !same) {
@@ -457,6 +473,7 @@ impl Env {
             controller,
             steps: 0,
             spool: [0.0; 2],
+            filtered_action: [0.0; 2],
             done: false,
             metrics: EpisodeMetrics::new(self.config.control_period),
         };
@@ -607,6 +624,7 @@ impl Env {
         let hidden = observation::Hidden {
             factors: &episode.draw.factors,
             slack: episode.draw.slack,
+            filtered_action: episode.filtered_action,
         };
         let run = &episode.run;
         observation::raw_values(
@@ -665,6 +683,17 @@ impl Env {
         }
         let p = episode.run.sim().vehicle().params();
         let spool_max = p.hydraulics.spool_max;
+        let a = if config.action_time_constant > 0.0 {
+            let alpha =
+                config.control_period / (config.action_time_constant + config.control_period);
+            let f = &mut episode.filtered_action;
+            for (f, a) in f.iter_mut().zip(a) {
+                *f += alpha * (a - *f);
+            }
+            *f
+        } else {
+            a
+        };
         let command = match config.action_mode {
             ActionMode::Valve => a.map(|a| a * spool_max),
             ActionMode::Setpoint => a.map(|a| p.tensioner.theta0 + a * p.tensioner.travel),
@@ -745,6 +774,7 @@ impl Env {
                 controller: e.controller.as_ref().map_or(Vec::new(), |c| c.state()),
                 steps: e.steps,
                 spool: e.spool,
+                filtered_action: e.filtered_action,
                 done: e.done,
                 metrics: e.metrics.clone(),
             }),
@@ -783,6 +813,7 @@ impl Env {
                     controller,
                     steps: s.steps,
                     spool: s.spool,
+                    filtered_action: s.filtered_action,
                     done: s.done,
                     metrics: s.metrics,
                 })

@@ -65,7 +65,8 @@ const ROLL_SCALE: f64 = 0.05;
 
 /// The feature table for `config`, in observation order: per side (left,
 /// then right) the tensioner, envelope, road arms and spans; then the hull;
-/// then the road preview and the privileged features if switched on.
+/// then the road preview and the privileged features if switched on; then
+/// the action filter's state if it is on.
 pub fn features(config: &EnvConfig) -> Vec<Feature> {
     let p = &config.vehicle;
     let t = &p.tensioner;
@@ -251,6 +252,17 @@ pub fn features(config: &EnvConfig) -> Vec<Feature> {
             ROLL_SCALE,
         ));
     }
+    if config.action_time_constant > 0.0 {
+        for side in SIDES {
+            out.push(feature(
+                format!("action_filtered_{}", side_name(side)),
+                "1",
+                "the action filter's output, the command the tensioner acts on (action units)",
+                0.0,
+                1.0,
+            ));
+        }
+    }
     out
 }
 
@@ -264,13 +276,16 @@ pub const SPAN_NAMES: [&str; UPPER_SPANS] = [
     "roller4_idler",
 ];
 
-/// What the privileged features need besides the measurements.
+/// What the privileged and action-filter features need besides the
+/// measurements.
 #[derive(Debug, Clone, Copy)]
 pub struct Hidden<'a> {
     /// The randomisation factors drawn, in [`super::config::Randomisation::factors`] order.
     pub factors: &'a [f64; 6],
     /// The slack drawn (m).
     pub slack: f64,
+    /// The action filter's output per side (action units).
+    pub filtered_action: [f64; 2],
 }
 
 /// The physical values of every feature of [`features`], in order.
@@ -317,6 +332,9 @@ pub fn raw_values(
             out.extend([s.idler_gap, s.lower_tension, s.chain_length]);
         }
         out.extend([m.heave, m.roll]);
+    }
+    if config.action_time_constant > 0.0 {
+        out.extend(hidden.filtered_action);
     }
 }
 

@@ -11,7 +11,7 @@ use thiserror::Error;
 
 const MAGIC: &[u8; 8] = b"TGENVSNP";
 /// Bumped whenever the payload's layout changes.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 const HEADER: usize = 8 + 4 + 8 + 8 + 8;
 
 /// Why bytes could not be restored.
