@@ -181,6 +181,9 @@ fn push_body(force: &mut [f64], [ix, iz, ia]: [usize; 3], r: V2, f: V2) {
     force[ia] += cross(r, f);
 }
 
+/// (sin, cos) of each road arm's angle, then the idler arm's.
+type ArmTrig = [(f64, f64); ROAD_WHEELS + 1];
+
 /// A circle of the running gear as the track sees it now.
 #[derive(Debug, Clone, Copy)]
 struct Wheel {
@@ -372,9 +375,10 @@ impl Vehicle {
             pr.bushing_force[s].extend(jx.iter().zip(jz.iter()).map(|(x, z)| V2::new(*x, *z)));
         }
 
-        self.road_arm_forces(side, frame, q, v, force);
-        let wheels = self.circles(side, frame, q, v);
-        self.idler_forces(side, frame, q, v, hydraulic, force);
+        let arm_trig = self.arm_trig(side, q);
+        self.road_arm_forces(side, frame, q, v, &arm_trig, force);
+        let wheels = self.circles(side, frame, q, v, &arm_trig);
+        self.idler_forces(side, frame, q, v, &arm_trig[ROAD_WHEELS], hydraulic, force);
 
         // Wheel and roller on a shoe's running surface: the surface is the
         // segment from −p/2 to +p/2 along the shoe, e inside the pin line.
@@ -442,6 +446,19 @@ impl Vehicle {
         self.ground_forces(side, q, v, road, candidates, (&*cos, &*sin), force, probe);
     }
 
+    /// (sin, cos) of the road arms' angles, station 1 … 6, then the idler
+    /// arm's: each is needed by the arm's forces and by its wheel.
+    fn arm_trig(&self, side: Side, q: &[f64]) -> ArmTrig {
+        let layout = self.layout();
+        let aa = layout.arms(side)[2];
+        let mut out = [(0.0, 1.0); ROAD_WHEELS + 1];
+        for (k, t) in out.iter_mut().enumerate().take(ROAD_WHEELS) {
+            *t = sin_cos(q[aa + k]);
+        }
+        out[ROAD_WHEELS] = sin_cos(q[layout.idler(side)[2]]);
+        out
+    }
+
     /// Road arms: pins, torsion bars, dampers and stops.
     fn road_arm_forces(
         &self,
@@ -449,6 +466,7 @@ impl Vehicle {
         frame: &HullFrame,
         q: &[f64],
         v: &[f64],
+        arm_trig: &ArmTrig,
         force: &mut [f64],
     ) {
         let layout = self.layout();
@@ -463,7 +481,7 @@ impl Vehicle {
             let c = V2::new(q[ax + k], q[az + k]);
             let cv = V2::new(v[ax + k], v[az + k]);
             let (angle, rate) = (q[aa + k], v[aa + k]);
-            let (angle_sin, angle_cos) = sin_cos(angle);
+            let (angle_sin, angle_cos) = arm_trig[k];
             let dir = V2::new(angle_cos, angle_sin);
             self.pin_to_hull(
                 frame,
@@ -502,13 +520,20 @@ impl Vehicle {
     }
 
     /// The circles the track can touch, where they are and how fast they move.
-    fn circles(&self, side: Side, frame: &HullFrame, q: &[f64], v: &[f64]) -> [Wheel; CIRCLES] {
+    fn circles(
+        &self,
+        side: Side,
+        frame: &HullFrame,
+        q: &[f64],
+        v: &[f64],
+        arm_trig: &ArmTrig,
+    ) -> [Wheel; CIRCLES] {
         let layout = self.layout();
         let p = self.params();
         let [ax, az, aa] = layout.arms(side);
-        let on_arm = |body: [usize; 3], arm: &super::ArmBody, radius: f64| {
+        let on_arm = |body: [usize; 3], arm: &super::ArmBody, radius: f64, k: usize| {
             let [x, z, a] = body;
-            let (a_sin, a_cos) = sin_cos(q[a]);
+            let (a_sin, a_cos) = arm_trig[k];
             let lever = (arm.length - arm.pivot_to_cm) * V2::new(a_cos, a_sin);
             Wheel {
                 centre: V2::new(q[x], q[z]) + lever,
@@ -519,14 +544,15 @@ impl Vehicle {
             }
         };
         let road_wheel = p.running_gear.road_wheel_radius;
-        let mut wheels = [on_arm([ax, az, aa], &self.road_arm, road_wheel); CIRCLES];
-        for (k, w) in wheels.iter_mut().enumerate().take(ROAD_WHEELS) {
-            *w = on_arm([ax + k, az + k, aa + k], &self.road_arm, road_wheel);
+        let mut wheels = [on_arm([ax, az, aa], &self.road_arm, road_wheel, 0); CIRCLES];
+        for (k, w) in wheels.iter_mut().enumerate().take(ROAD_WHEELS).skip(1) {
+            *w = on_arm([ax + k, az + k, aa + k], &self.road_arm, road_wheel, k);
         }
         wheels[IDLER_CIRCLE] = on_arm(
             layout.idler(side),
             &self.idler_arm,
             p.running_gear.idler_radius,
+            ROAD_WHEELS,
         );
         for (m, b) in self.roller_centres.iter().enumerate() {
             let r = frame.rotate(*b);
@@ -571,6 +597,7 @@ impl Vehicle {
         frame: &HullFrame,
         q: &[f64],
         v: &[f64],
+        &(ia_sin, ia_cos): &(f64, f64),
         hydraulic: &HydraulicState,
         force: &mut [f64],
     ) {
@@ -581,7 +608,6 @@ impl Vehicle {
         let [ix, iz, ia] = body;
         let c = V2::new(q[ix], q[iz]);
         let cv = V2::new(v[ix], v[iz]);
-        let (ia_sin, ia_cos) = sin_cos(q[ia]);
         let dir = V2::new(ia_cos, ia_sin);
         self.pin_to_hull(
             frame,
@@ -835,7 +861,7 @@ impl Candidates {
         let n = layout.shoes;
         for (s, side) in SIDES.into_iter().enumerate() {
             let frame = HullFrame::new(vehicle, q, v, side);
-            let wheels = vehicle.circles(side, &frame, q, v);
+            let wheels = vehicle.circles(side, &frame, q, v, &vehicle.arm_trig(side, q));
             let [sx, sz, sa] = layout.shoes(side);
             let shoe = |i: usize| V2::new(q[sx + i], q[sz + i]);
             let pairs = &mut self.wheel_pairs[s];
