@@ -188,15 +188,15 @@ impl Sim {
                 let (v, hydraulic) = rest.split_at(nq);
                 let (next_q, next_rest) = next.split_at_mut(nq);
                 let (next_v, next_hydraulic) = next_rest.split_at_mut(nq);
-                for ((((nv, nq), v), q), a) in next_v
+                for ((((new_v, new_q), v), q), a) in next_v
                     .iter_mut()
                     .zip(next_q.iter_mut())
                     .zip(v)
                     .zip(q)
                     .zip(&self.dy[nq..2 * nq])
                 {
-                    *nv = v + h * a;
-                    *nq = q + h * *nv;
+                    *new_v = v + h * a;
+                    *new_q = q + h * *new_v;
                 }
                 next_hydraulic.copy_from_slice(hydraulic);
                 let mut rates = [0.0; 4];
