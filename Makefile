@@ -35,8 +35,8 @@ py-test: build venv
 
 test: lint rust-test py-test
 
-# The shipped policy (see baselines/policies/README.md).
-POLICY := baselines/policies/ppo-residual/model.zip
+# The shipped policy of the demo (see baselines/policies/README.md).
+POLICY := baselines/policies/ppo-residual-filtered/model.zip
 
 demo: build venv
 	mkdir -p $(OUT)

@@ -154,13 +154,14 @@ def test_bad_arguments_fail_clearly(args, message, tmp_path):
     assert message in done.stderr, done.stderr
 
 
-def test_the_shipped_policy_loads_and_acts():
+@pytest.mark.parametrize("name", ["ppo-residual", "ppo-residual-filtered"])
+def test_the_shipped_policies_load_and_act(name):
     import numpy as np
 
     import tensiongym
     from tensiongym.cli.bench import load_policy, stats_path
 
-    model = Path(__file__).resolve().parent.parent / "baselines" / "policies" / "ppo-residual" / "model.zip"
+    model = Path(__file__).resolve().parent.parent / "baselines" / "policies" / name / "model.zip"
     assert stats_path(model).is_file(), "its VecNormalize statistics are beside it"
     act, config = load_policy(model)
     assert config["action_mode"] == "residual"
