@@ -591,6 +591,7 @@ impl Vehicle {
     }
 
     /// The idler arm: its pin, stroke stops and the cylinder torque (eq. 18).
+    #[allow(clippy::too_many_arguments)]
     fn idler_forces(
         &self,
         side: Side,
