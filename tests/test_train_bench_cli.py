@@ -145,6 +145,7 @@ def test_bench_measures_a_policy_like_the_controllers(trained, tmp_path, sim):
         (["train", "--config", '{"reward": {"peak_wieght": 1}}', "--timesteps", "10", "--out", "X"], "peak_wieght"),
         (["train", "--config", '{"reward": {"ride_scale": -1}}', "--timesteps", "10", "--out", "X"], "ride_scale"),
         (["train", "--policy-kwargs", '{"nonsense": 1}', "--timesteps", "10", "--out", "X"], "--policy-kwargs"),
+        (["train", "--mirrored", "--algo", "sac", "--out", "X"], "--mirrored works with --algo ppo"),
     ],
 )
 def test_bad_arguments_fail_clearly(args, message, tmp_path):

@@ -61,6 +61,7 @@ class TensionerVecEnv(VecEnv):
         spec = self._session.spec
         self.info_columns = self._session.info_names
         self.metric_names = self._session.metric_names
+        self.feature_names: list[str] = [f["name"] for f in spec["observation"]["features"]]
         self._actions: np.ndarray | None = None
         super().__init__(self._session.num_envs, observation_space(spec), action_space(spec))
 
@@ -113,7 +114,8 @@ class TensionerVecEnv(VecEnv):
 
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
         """``render_mode``, ``observation_space``, ``action_space``,
-        ``config``, ``info_columns`` or ``metric_names`` of each env."""
+        ``config``, ``info_columns``, ``metric_names`` or ``feature_names``
+        (the observation's) of each env."""
         values = {
             "render_mode": getattr(self, "_render_mode", None),
             "observation_space": self.observation_space if hasattr(self, "observation_space") else None,
@@ -121,6 +123,7 @@ class TensionerVecEnv(VecEnv):
             "config": self._session.config,
             "info_columns": self.info_columns,
             "metric_names": self.metric_names,
+            "feature_names": self.feature_names,
         }
         if attr_name not in values:
             raise AttributeError(f"tensioner envs have no attribute {attr_name!r}; they have {sorted(values)}")

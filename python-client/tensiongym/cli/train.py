@@ -53,6 +53,9 @@ def add_parser(commands: Any) -> None:
     p.add_argument("--policy-kwargs", type=lambda text: _json_object(text, "--policy-kwargs"), default={},
                    help="SB3 policy_kwargs as a JSON object (or @FILE), e.g. '{\"log_std_init\": -1.5}' "
                         "(a smaller initial action noise, so that a residual policy starts near the PID)")
+    p.add_argument("--mirrored", action="store_true",
+                   help="PPO only: one network acts for both sides on mirrored observations, so the "
+                        "policy is exactly left/right symmetric (tensiongym.mirrored)")
     p.set_defaults(run=run)
 
 
@@ -81,6 +84,8 @@ def _check(args: argparse.Namespace) -> dict[str, Any]:
             raise ValueError(f"--{name.replace('_', '-')} = {value}: must be ≥ 1")
     if args.seed < 0:
         raise ValueError(f"--seed = {args.seed}: must be ≥ 0")
+    if args.mirrored and args.algo != "ppo":
+        raise ValueError(f"--mirrored works with --algo ppo, not {args.algo}")
     if args.resume and not (args.out / "checkpoint.zip").is_file():
         raise FileNotFoundError(f"--resume: no checkpoint in {args.out}")
     extra = dict(args.config)
@@ -211,12 +216,25 @@ def run(args: argparse.Namespace) -> int:
         if args.resume:
             envs = VecNormalize.load(str(out / "checkpoint_vecnormalize.pkl"), monitored)
             model = algo.load(out / "checkpoint.zip", env=envs, device="cpu", tensorboard_log=str(out / "tb"))
+            from ..mirrored import MirroredPolicy
+
+            if args.mirrored and not isinstance(model.policy, MirroredPolicy):
+                raise ValueError(f"--mirrored: {out / 'checkpoint.zip'} holds a {type(model.policy).__name__}, "
+                                 "not a mirrored policy (a resume keeps the checkpoint's policy)")
         else:
             envs = VecNormalize(monitored, norm_obs=True, norm_reward=True, clip_obs=10.0)
             kwargs: dict[str, Any] = {"n_steps": 256, "batch_size": 256} if args.algo == "ppo" else {}
+            policy: Any = "MlpPolicy"
+            policy_kwargs = dict(args.policy_kwargs)
+            if args.mirrored:
+                from ..mirrored import MirroredPolicy, MirroredRunningMeanStd, mirror_of
+
+                index, flipped = mirror_of(train_env.feature_names)
+                envs.obs_rms = MirroredRunningMeanStd(index, flipped)
+                policy, policy_kwargs["mirror"] = MirroredPolicy, {"index": index, "flipped": flipped}
             try:
-                model = algo("MlpPolicy", envs, seed=args.seed, device="cpu", tensorboard_log=str(out / "tb"),
-                             verbose=0, policy_kwargs=args.policy_kwargs or None, **kwargs)
+                model = algo(policy, envs, seed=args.seed, device="cpu", tensorboard_log=str(out / "tb"),
+                             verbose=0, policy_kwargs=policy_kwargs or None, **kwargs)
             except TypeError as e:  # an argument the policy class does not take
                 raise ValueError(f"--policy-kwargs {json.dumps(args.policy_kwargs)}: {e}") from e
         pid = _summary(_evaluate(pid_env, None, None, args.eval_episodes))
