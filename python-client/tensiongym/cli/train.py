@@ -216,11 +216,12 @@ def run(args: argparse.Namespace) -> int:
         if args.resume:
             envs = VecNormalize.load(str(out / "checkpoint_vecnormalize.pkl"), monitored)
             model = algo.load(out / "checkpoint.zip", env=envs, device="cpu", tensorboard_log=str(out / "tb"))
-            from ..mirrored import MirroredPolicy
+            if args.mirrored:
+                from ..mirrored import MirroredPolicy
 
-            if args.mirrored and not isinstance(model.policy, MirroredPolicy):
-                raise ValueError(f"--mirrored: {out / 'checkpoint.zip'} holds a {type(model.policy).__name__}, "
-                                 "not a mirrored policy (a resume keeps the checkpoint's policy)")
+                if not isinstance(model.policy, MirroredPolicy):
+                    raise ValueError(f"--mirrored: {out / 'checkpoint.zip'} holds a {type(model.policy).__name__}, "
+                                     "not a mirrored policy (a resume keeps the checkpoint's policy)")
         else:
             envs = VecNormalize(monitored, norm_obs=True, norm_reward=True, clip_obs=10.0)
             kwargs: dict[str, Any] = {"n_steps": 256, "batch_size": 256} if args.algo == "ppo" else {}
