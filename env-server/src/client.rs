@@ -4,11 +4,13 @@
 //! One [`Connection`] per process talks to the control service; a
 //! [`Stepper`] per batch talks to its step service. Every wait blocks on the
 //! server's response event (after an optional spin), re-checks that the
-//! server is still there about every 200 ms, and gives up after the
+//! server is still there about every 200 ms, reports a server whose
+//! heartbeat stopped ([`ClientError::Unresponsive`]) and gives up after the
 //! connection's timeout, so no call hangs.
 
 use std::time::{Duration, Instant};
 
+use iceoryx2::config::Config;
 use iceoryx2::port::client::Client;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -16,12 +18,19 @@ use iceoryx2::prelude::*;
 use serde_json::Value;
 use thiserror::Error;
 
+use crate::ipc_config;
 use crate::protocol::{
-    self, Command, ControlRequest, ControlResponse, PROTOCOL_VERSION, StepRequest, StepResponse,
+    self, Command, ControlRequest, ControlResponse, HEARTBEAT_EVENT, PROTOCOL_VERSION, StepRequest,
+    StepResponse,
 };
 
 /// How often a wait checks that the server still exists.
 const LIVENESS_CHECK: Duration = Duration::from_millis(200);
+
+/// How long a wait goes without the server's heartbeat before the server
+/// counts as unresponsive (it sends one every
+/// [`protocol::HEARTBEAT_INTERVAL`]).
+pub const UNRESPONSIVE_AFTER: Duration = Duration::from_secs(5);
 
 /// Why a client call failed.
 #[derive(Debug, Error)]
@@ -34,6 +43,10 @@ pub enum ClientError {
     },
     #[error("the server of {0:?} is gone")]
     ServerGone(String),
+    #[error("the server of {name:?} is running but has not answered for {silent:?} (stopped?)")]
+    Unresponsive { name: String, silent: Duration },
+    #[error("batch {0} is closed (the server is still up)")]
+    BatchClosed(u64),
     #[error("no reply from the server of {name:?} within {timeout:?}")]
     Timeout { name: String, timeout: Duration },
     #[error("the server refused: {0}")]
@@ -51,11 +64,19 @@ fn ipc<E: std::fmt::Debug>(e: E) -> ClientError {
 }
 
 type ControlClient = Client<ipc::Service, [u8], ControlRequest, [u8], ControlResponse>;
+type ControlService = iceoryx2::service::port_factory::request_response::PortFactory<
+    ipc::Service,
+    [u8],
+    ControlRequest,
+    [u8],
+    ControlResponse,
+>;
 type StepClient = Client<ipc::Service, [f32], StepRequest, [u8], StepResponse>;
 
 /// A connection to the server named `name` (its `--name`).
 pub struct Connection {
     node: Node<ipc::Service>,
+    control_service: ControlService,
     control: ControlClient,
     notifier: Notifier<ipc::Service>,
     listener: Listener<ipc::Service>,
@@ -64,6 +85,8 @@ pub struct Connection {
     timeout: Duration,
     /// Busy-polling before blocking on the response event.
     spin: Duration,
+    /// Longest silence of the heartbeat before a wait gives up.
+    unresponsive_after: Duration,
 }
 
 fn service_name(name: String) -> Result<ServiceName, ClientError> {
@@ -72,10 +95,20 @@ fn service_name(name: String) -> Result<ServiceName, ClientError> {
 
 impl Connection {
     /// Opens server `name`'s services, waiting up to `wait` for it to
-    /// start, and checks the protocol version.
+    /// start, and checks the protocol version. The iceoryx2 config is the
+    /// one [`ipc_config::CONFIG_VARIABLE`] names, or iceoryx2's own.
     pub fn open(name: &str, wait: Duration) -> Result<Self, ClientError> {
+        let config = ipc_config::load(None).map_err(ClientError::Ipc)?;
+        Self::open_with(name, wait, &config)
+    }
+
+    /// [`Connection::open`] with the iceoryx2 config `config`.
+    pub fn open_with(name: &str, wait: Duration, config: &Config) -> Result<Self, ClientError> {
         set_log_level_from_env_or(LogLevel::Error);
-        let node = NodeBuilder::new().create::<ipc::Service>().map_err(ipc)?;
+        let node = NodeBuilder::new()
+            .config(config)
+            .create::<ipc::Service>()
+            .map_err(ipc)?;
         let started = Instant::now();
         let control = loop {
             let opened = node
@@ -96,7 +129,8 @@ impl Connection {
                 Err(_) => std::thread::sleep(Duration::from_millis(20)),
             }
         };
-        let control = control
+        let control_service = control;
+        let control = control_service
             .client_builder()
             .initial_max_slice_len(4096)
             .allocation_strategy(AllocationStrategy::PowerOfTwo)
@@ -118,12 +152,14 @@ impl Connection {
             .map_err(ipc)?;
         let connection = Self {
             node,
+            control_service,
             control,
             notifier,
             listener,
             name: name.into(),
             timeout: Duration::from_secs(60),
             spin: Duration::ZERO,
+            unresponsive_after: UNRESPONSIVE_AFTER,
         };
         let hello = connection.call(Command::Handshake, 0, &Value::Null)?;
         match hello["protocol_version"].as_u64() {
@@ -143,6 +179,18 @@ impl Connection {
     /// Sets how long a wait busy-polls before blocking (default 0).
     pub fn set_spin(&mut self, spin: Duration) {
         self.spin = spin;
+    }
+
+    /// Sets how long a wait tolerates a silent heartbeat (default
+    /// [`UNRESPONSIVE_AFTER`]).
+    pub fn set_unresponsive_after(&mut self, silence: Duration) {
+        self.unresponsive_after = silence;
+    }
+
+    /// Whether the server's control service is still served.
+    fn server_present(&self) -> bool {
+        self.node.try_cleanup_dead_nodes();
+        self.control_service.dynamic_config().number_of_servers() > 0
     }
 
     /// The server's name.
@@ -221,17 +269,20 @@ impl Connection {
                 }))
             },
             || pending.is_connected() && pending.number_of_server_connections() > 0,
+            || ClientError::ServerGone(self.name.clone()),
         )
     }
 
     /// Polls `receive` until it gives a reply: spinning first, then blocking
     /// on the response event; fails when `connected` is false at a liveness
-    /// check (after a cleanup of dead nodes, and one last receive), or after
-    /// the timeout.
+    /// check (after a cleanup of dead nodes, and one last receive: `gone`
+    /// says why), when the heartbeat has been silent too long, or after the
+    /// timeout.
     fn wait<T>(
         &self,
         mut receive: impl FnMut() -> Result<Option<T>, ClientError>,
         connected: impl Fn() -> bool,
+        gone: impl Fn() -> ClientError,
     ) -> Result<T, ClientError> {
         let started = Instant::now();
         while started.elapsed() < self.spin {
@@ -241,6 +292,7 @@ impl Connection {
             std::hint::spin_loop();
         }
         let mut checked = Instant::now();
+        let mut heard = Instant::now();
         loop {
             if let Some(reply) = receive()? {
                 return Ok(reply);
@@ -252,9 +304,15 @@ impl Connection {
                 if !connected() {
                     return match receive()? {
                         Some(reply) => Ok(reply),
-                        None => Err(ClientError::ServerGone(self.name.clone())),
+                        None => Err(gone()),
                     };
                 }
+            }
+            if heard.elapsed() >= self.unresponsive_after {
+                return Err(ClientError::Unresponsive {
+                    name: self.name.clone(),
+                    silent: heard.elapsed(),
+                });
             }
             if started.elapsed() >= self.timeout {
                 return Err(ClientError::Timeout {
@@ -263,16 +321,42 @@ impl Connection {
                 });
             }
             self.listener
-                .timed_wait(|_| {}, Duration::from_millis(50))
+                .timed_wait(
+                    |event| {
+                        if event.id.as_value() == HEARTBEAT_EVENT {
+                            heard = Instant::now();
+                        }
+                    },
+                    Duration::from_millis(50),
+                )
                 .map_err(ipc)?;
         }
     }
 
-    /// A stepper for `batch`.
-    pub fn stepper(&self, batch: u64) -> Result<Stepper<'_>, ClientError> {
+    /// A stepper for the batch that `description` (the create or describe
+    /// reply) describes.
+    pub fn stepper(&self, description: &Value) -> Result<Stepper<'_>, ClientError> {
+        let field = |key: &str| {
+            description[key]
+                .as_str()
+                .map(String::from)
+                .ok_or_else(|| ClientError::Ipc(format!("the batch description has no {key:?}")))
+        };
+        let batch = description["batch"]
+            .as_u64()
+            .ok_or_else(|| ClientError::Ipc("the batch description has no \"batch\"".into()))?;
+        let notifier = self
+            .node
+            .service_builder(&service_name(field("step_event")?)?)
+            .event()
+            .open()
+            .map_err(|e| ClientError::Refused(format!("batch {batch} has no step event: {e:?}")))?
+            .notifier_builder()
+            .create()
+            .map_err(ipc)?;
         let client = self
             .node
-            .service_builder(&service_name(protocol::step_service(&self.name, batch))?)
+            .service_builder(&service_name(field("step_service")?)?)
             .request_response::<[f32], [u8]>()
             .request_user_header::<StepRequest>()
             .response_user_header::<StepResponse>()
@@ -286,6 +370,7 @@ impl Connection {
         Ok(Stepper {
             connection: self,
             client,
+            notifier,
             batch,
             seq: 0,
         })
@@ -296,6 +381,8 @@ impl Connection {
 pub struct Stepper<'a> {
     connection: &'a Connection,
     client: StepClient,
+    /// Wakes the batch's worker.
+    notifier: Notifier<ipc::Service>,
     batch: u64,
     seq: u64,
 }
@@ -318,7 +405,7 @@ impl Stepper<'_> {
             seq: self.seq,
         };
         let pending = request.write_from_slice(actions).send().map_err(ipc)?;
-        self.connection.notifier.notify().map_err(ipc)?;
+        self.notifier.notify().map_err(ipc)?;
         let mut read = Some(read);
         let seq = self.seq;
         self.connection.wait(
@@ -341,6 +428,12 @@ impl Stepper<'_> {
                 Ok(Some(read(&header, response.payload())))
             },
             || pending.is_connected() && pending.number_of_server_connections() > 0,
+            // The batch's service is gone: the batch was closed, or the
+            // whole server went.
+            || match self.connection.server_present() {
+                true => ClientError::BatchClosed(self.batch),
+                false => ClientError::ServerGone(self.connection.name.clone()),
+            },
         )
     }
 

@@ -1,7 +1,9 @@
 //! tensiongym's shared-memory server: [`protocol`] (the wire types,
-//! mirrored by the Python client), [`server`] (the serving loop) and
-//! [`client`] (a Rust client, for the tests and the latency benchmark).
+//! mirrored by the Python client), [`server`] (the serving loop and the
+//! batches' workers), [`ipc_config`] (which iceoryx2 config both ends use)
+//! and [`client`] (a Rust client, for the tests and the benchmarks).
 
 pub mod client;
+pub mod ipc_config;
 pub mod protocol;
 pub mod server;

@@ -7,26 +7,49 @@
 //!   for snapshots and images, see [`Command`]), with [`ControlRequest`] /
 //!   [`ControlResponse`] user headers; refusals are always JSON
 //!   `{"error": message}` with status 1;
-//! - `P/batch/<id>/step`: request-response, `[f32]` actions (num_envs × 2)
-//!   with a [`StepRequest`] header, answered by a `[u8]` body of flat
-//!   sections (see [`SECTION_LAYOUT`]) with a [`StepResponse`] header;
+//! - `P/batch/<id>-<token>/step`: request-response, `[f32]` actions
+//!   (num_envs × 2) with a [`StepRequest`] header, answered by a `[u8]` body
+//!   of flat sections (see [`SECTION_LAYOUT`]) with a [`StepResponse`]
+//!   header. The token is random: only the create reply names the service
+//!   (`step_service`), and only its creator's node may step it;
+//! - `P/batch/<id>-<token>/request`: an event the batch's stepper notifies
+//!   after sending a step (`step_event` in the create reply), which wakes
+//!   the batch's own worker thread;
 //! - `P/request` and `P/response`: events. A client notifies `P/request`
-//!   after sending; the server notifies `P/response` after answering, so
-//!   neither side spins.
+//!   after sending a control request; the server notifies `P/response` with
+//!   [`REPLY_EVENT`] after answering anything, so neither side spins, and
+//!   with [`HEARTBEAT_EVENT`] every [`HEARTBEAT_INTERVAL`], so a client can
+//!   tell a stopped server from a busy one.
 
 use iceoryx2::prelude::ZeroCopySend;
 
-/// The protocol version, checked in every header.
-pub const PROTOCOL_VERSION: u32 = 1;
+use std::time::Duration;
+
+/// The protocol version, checked in every header. Version 2: per-batch
+/// step services with random names and their own request events, the
+/// heartbeat, and the limits in the handshake.
+pub const PROTOCOL_VERSION: u32 = 2;
+
+/// The event id of `P/response` notifications that follow a reply.
+pub const REPLY_EVENT: usize = 0;
+
+/// The event id of the server's heartbeat on `P/response`.
+pub const HEARTBEAT_EVENT: usize = 1;
+
+/// How often the server notifies [`HEARTBEAT_EVENT`], whatever its batches
+/// are doing.
+pub const HEARTBEAT_INTERVAL: Duration = Duration::from_secs(1);
 
 /// Control commands.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(u32)]
 pub enum Command {
-    /// Body `{}`; reply `{"protocol_version", "server_version"}`.
+    /// Body `{}`; reply `{"protocol_version", "server_version",
+    /// "heartbeat_interval" (s), "limits"}`.
     Handshake = 1,
     /// Body `{"config": EnvConfig JSON, "num_envs", "threads", "autoreset"}`;
-    /// reply the batch's description (see [`Command::Describe`]).
+    /// reply the batch's description (see [`Command::Describe`]), with the
+    /// names of its step service and step event.
     Create = 2,
     /// Body `{"seed"?, "options"?, "mask"?}`; reply `{"observations",
     /// "infos"}`, flat arrays of every env's rows (observations as the
@@ -68,6 +91,21 @@ impl Command {
             9 => Command::SetConfig,
             _ => return None,
         })
+    }
+
+    /// Its name, as error messages and `describe()` write it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Command::Handshake => "handshake",
+            Command::Create => "create",
+            Command::Reset => "reset",
+            Command::Close => "close",
+            Command::Describe => "describe",
+            Command::Snapshot => "snapshot",
+            Command::Restore => "restore",
+            Command::Render => "render",
+            Command::SetConfig => "set_config",
+        }
     }
 }
 
@@ -221,9 +259,14 @@ pub fn control_service(prefix: &str) -> String {
     format!("{prefix}/control")
 }
 
-/// `P/batch/<id>/step`.
-pub fn step_service(prefix: &str, batch: u64) -> String {
-    format!("{prefix}/batch/{batch}/step")
+/// `P/batch/<id>-<token>/step`.
+pub fn step_service(prefix: &str, batch: u64, token: u64) -> String {
+    format!("{prefix}/batch/{batch}-{token:016x}/step")
+}
+
+/// `P/batch/<id>-<token>/request`.
+pub fn step_event(prefix: &str, batch: u64, token: u64) -> String {
+    format!("{prefix}/batch/{batch}-{token:016x}/request")
 }
 
 /// `P/request`.
@@ -253,6 +296,8 @@ pub fn describe() -> serde_json::Value {
     };
     serde_json::json!({
         "protocol_version": PROTOCOL_VERSION,
+        "events": {"reply": REPLY_EVENT, "heartbeat": HEARTBEAT_EVENT},
+        "heartbeat_interval": HEARTBEAT_INTERVAL.as_secs_f64(),
         "headers": {
             "ControlRequest": header("TensiongymControlRequest", size_of::<ControlRequest>(), vec![
                 ("version", offset_of!(ControlRequest, version), "u32"),
@@ -287,16 +332,9 @@ pub fn describe() -> serde_json::Value {
             .iter()
             .map(|(name, dtype, length)| serde_json::json!({"name": name, "dtype": dtype, "length": length}))
             .collect::<Vec<_>>(),
-        "commands": {
-            "handshake": Command::Handshake as u32,
-            "create": Command::Create as u32,
-            "reset": Command::Reset as u32,
-            "close": Command::Close as u32,
-            "describe": Command::Describe as u32,
-            "snapshot": Command::Snapshot as u32,
-            "restore": Command::Restore as u32,
-            "render": Command::Render as u32,
-            "set_config": Command::SetConfig as u32,
-        },
+        "commands": (1..=9)
+            .filter_map(Command::from_u32)
+            .map(|c| (c.name().to_string(), serde_json::json!(c as u32)))
+            .collect::<serde_json::Map<_, _>>(),
     })
 }

@@ -1,138 +1,36 @@
 //! The server from outside: a client process (this test) over iceoryx2,
 //! against an in-process batch of the same config, bit for bit.
 
-use std::process::{Child, Command as Process, Stdio};
+mod common;
+
+use std::process::{Command as Process, Stdio};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use common::*;
 use env_core::batch::{AutoresetMode, Batch};
 use env_core::control::NoControllers;
 use env_core::env::{EnvConfig, ResetOptions};
 use env_server::client::{ClientError, Connection};
-use env_server::protocol::{Command, section};
+use env_server::protocol::{Command, PROTOCOL_VERSION, section};
 use serde_json::{Value, json};
-
-struct Server(Child);
-
-/// Where server `name` writes its log, for the failure messages.
-fn log_path(name: &str) -> std::path::PathBuf {
-    std::env::temp_dir().join(format!("{name}.log"))
-}
-
-/// Server `name`'s log so far.
-fn server_log(name: &str) -> String {
-    std::fs::read_to_string(log_path(name)).unwrap_or_default()
-}
-
-impl Server {
-    fn start(name: &str) -> Self {
-        Self::start_with(name, &[])
-    }
-
-    fn start_with(name: &str, args: &[&str]) -> Self {
-        let log = std::fs::File::create(log_path(name)).unwrap();
-        Self(
-            Process::new(env!("CARGO_BIN_EXE_tensiongym-server"))
-                .args(["--name", name])
-                .args(args)
-                .stderr(Stdio::from(log))
-                .spawn()
-                .expect("server starts"),
-        )
-    }
-
-    /// SIGINT, then the exit status.
-    fn interrupt(mut self) -> std::process::ExitStatus {
-        Process::new("kill")
-            .args(["-INT", &self.0.id().to_string()])
-            .status()
-            .unwrap();
-        let deadline = Instant::now() + Duration::from_secs(10);
-        loop {
-            if let Some(status) = self.0.try_wait().unwrap() {
-                return status;
-            }
-            assert!(Instant::now() < deadline, "the server ignored SIGINT");
-            std::thread::sleep(Duration::from_millis(20));
-        }
-    }
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-/// Connects to server `name`, with the server's log in the panic message.
-fn connect(name: &str) -> Connection {
-    Connection::open(name, Duration::from_secs(20))
-        .unwrap_or_else(|e| panic!("{e}; server log:\n{}", server_log(name)))
-}
-
-/// A control call: (status, batch, reply JSON).
-fn call(c: &Connection, command: u32, batch: u64, body: Value) -> (u32, u64, Value) {
-    let bytes = serde_json::to_vec(&body).unwrap();
-    let (status, batch, reply) = c
-        .call_raw(command, batch, 0, &bytes)
-        .unwrap_or_else(|e| panic!("{e}; server log:\n{}", server_log(c.name())));
-    (status, batch, serde_json::from_slice(&reply).unwrap())
-}
-
-/// The message of a refusal.
-fn refusal<T: std::fmt::Debug>(result: Result<T, ClientError>) -> String {
-    match result {
-        Err(ClientError::Refused(message)) => message,
-        other => panic!("expected a refusal, got {other:?}"),
-    }
-}
-
-fn f32s(bytes: &[u8]) -> Vec<f32> {
-    bytes
-        .chunks_exact(4)
-        .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
-        .collect()
-}
-
-fn f64s(bytes: &[u8]) -> Vec<f64> {
-    bytes
-        .chunks_exact(8)
-        .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
-        .collect()
-}
-
-fn config() -> Value {
-    json!({
-        "action_mode": "valve",
-        "scenario": {"kind": "flat", "speed_kmh": 20, "duration": 0.03},
-    })
-}
-
-/// Creates a batch of `num_envs` envs of [`config`] on `c`; returns its id.
-fn create(c: &Connection, num_envs: usize) -> u64 {
-    let spec = c
-        .call(
-            Command::Create,
-            0,
-            &json!({"config": config(), "num_envs": num_envs}),
-        )
-        .unwrap();
-    spec["batch"].as_u64().unwrap()
-}
 
 #[test]
 fn a_client_steps_a_batch_bit_identically_to_an_in_process_one() {
-    let name = format!("tensiongym-test-{}-a", std::process::id());
+    let name = unique("a");
     let server = Server::start(&name);
     let c = connect(&name);
     let (status, _, hello) = call(&c, Command::Handshake as u32, 0, json!({}));
-    assert_eq!((status, hello["protocol_version"].as_u64()), (0, Some(1)));
+    assert_eq!(
+        (status, hello["protocol_version"].as_u64()),
+        (0, Some(u64::from(PROTOCOL_VERSION)))
+    );
     let (status, _, e) = c
         .call_versioned(7, Command::Handshake as u32, 0, 0, &[])
         .unwrap();
     assert_eq!(status, 1);
-    assert!(String::from_utf8_lossy(&e).contains("protocol version 7 is not this server's 1"));
+    let expected = format!("protocol version 7 is not this server's {PROTOCOL_VERSION}");
+    assert!(String::from_utf8_lossy(&e).contains(&expected));
 
     let (status, batch, spec) = call(
         &c,
@@ -166,7 +64,7 @@ fn a_client_steps_a_batch_bit_identically_to_an_in_process_one() {
             .all(|(&x, y)| (x as f32).to_bits() == y.to_bits() && x == f64::from(*y))
     );
 
-    let mut stepper = c.stepper(batch).unwrap();
+    let mut stepper = c.stepper(&spec).unwrap();
     for _ in 0..4 {
         let actions = [0.1, -0.2, 0.3, 0.4];
         let (h, body) = stepper.step(&actions).unwrap();
@@ -291,21 +189,19 @@ fn a_client_steps_a_batch_bit_identically_to_an_in_process_one() {
     );
 }
 
-fn f32_bytes(values: &[f32]) -> Vec<u8> {
-    values.iter().flat_map(|x| x.to_le_bytes()).collect()
-}
-
 #[test]
 fn a_spinning_transport_only_server_answers_with_the_reset_state() {
-    let name = format!("tensiongym-test-{}-s", std::process::id());
+    let name = unique("s");
     let server = Server::start_with(&name, &["--spin-us", "200", "--transport-only"]);
     let mut c = connect(&name);
     c.set_spin(Duration::from_micros(50));
     c.set_timeout(Duration::from_secs(5));
-    let batch = create(&c, 3);
-    let reset = c.call(Command::Reset, batch, &json!({"seed": 4})).unwrap();
+    let spec = create(&c, 3);
+    let reset = c
+        .call(Command::Reset, id(&spec), &json!({"seed": 4}))
+        .unwrap();
     let observations: Vec<f32> = serde_json::from_value(reset["observations"].clone()).unwrap();
-    let mut stepper = c.stepper(batch).unwrap();
+    let mut stepper = c.stepper(&spec).unwrap();
     // Pauses around the server's spin time make it leave its spin loop
     // again and again, just as requests arrive: a wake-up lost there would
     // end this loop in a timeout.
@@ -323,7 +219,7 @@ fn a_spinning_transport_only_server_answers_with_the_reset_state() {
 
 #[test]
 fn a_second_server_with_the_same_name_is_refused() {
-    let name = format!("tensiongym-test-{}-b", std::process::id());
+    let name = unique("b");
     let first = Server::start(&name);
     let c = connect(&name);
     let second = Process::new(env!("CARGO_BIN_EXE_tensiongym-server"))
@@ -336,36 +232,32 @@ fn a_second_server_with_the_same_name_is_refused() {
     assert!(first.interrupt().success());
 }
 
-/// Waits up to 5 s for `batch` to be freed, as seen by `c`.
+/// Waits up to 5 s for another client's `batch` to be freed, as seen by
+/// `c`: refused as someone else's while it lives, unknown once freed.
 fn assert_freed(c: &Connection, batch: u64) {
     let deadline = Instant::now() + Duration::from_secs(5);
     loop {
-        match c.call(Command::Describe, batch, &json!({})) {
-            Err(ClientError::Refused(e)) => {
-                assert!(e.contains("no batch"), "{e}");
-                return;
-            }
-            Ok(_) => assert!(
-                Instant::now() < deadline,
-                "batch {batch} outlived its client"
-            ),
-            Err(e) => panic!("{e}"),
+        let e = refusal(c.call(Command::Describe, batch, &json!({})));
+        if e.contains("no batch") {
+            return;
         }
+        assert!(e.contains("belongs to another client"), "{e}");
+        assert!(
+            Instant::now() < deadline,
+            "batch {batch} outlived its client"
+        );
         std::thread::sleep(Duration::from_millis(100));
     }
 }
 
 #[test]
 fn a_departed_clients_batches_are_freed_and_the_others_kept() {
-    let name = format!("tensiongym-test-{}-c", std::process::id());
+    let name = unique("c");
     let server = Server::start(&name);
     let staying = connect(&name);
-    let create = json!({"config": config(), "num_envs": 1});
-    let (status, kept, _) = call(&staying, Command::Create as u32, 0, create.clone());
-    assert_eq!(status, 0);
+    let kept = id(&create(&staying, 1));
     let leaving = connect(&name);
-    let (status, gone, _) = call(&leaving, Command::Create as u32, 0, create);
-    assert_eq!(status, 0);
+    let gone = id(&create(&leaving, 1));
     drop(leaving);
     assert_freed(&staying, gone);
     staying.call(Command::Describe, kept, &json!({})).unwrap();
@@ -383,15 +275,10 @@ fn child_client_that_gets_killed() {
         return;
     };
     let c = connect(&name);
-    let (status, batch, spec) = call(
-        &c,
-        Command::Create as u32,
-        0,
-        json!({"config": config(), "num_envs": 2}),
-    );
-    assert_eq!(status, 0, "{spec}");
+    let spec = create(&c, 2);
+    let batch = id(&spec);
     c.call(Command::Reset, batch, &json!({"seed": 1})).unwrap();
-    let mut stepper = c.stepper(batch).unwrap();
+    let mut stepper = c.stepper(&spec).unwrap();
     stepper.step(&[0.0; 4]).unwrap();
     println!("batch {batch}");
     std::thread::sleep(Duration::from_secs(600));
@@ -400,10 +287,11 @@ fn child_client_that_gets_killed() {
 #[test]
 fn a_killed_clients_batch_is_freed() {
     use std::io::BufRead;
-    let name = format!("tensiongym-test-{}-k", std::process::id());
+    let name = unique("k");
     let server = Server::start(&name);
     let staying = connect(&name);
-    let kept = create(&staying, 1);
+    let kept_spec = create(&staying, 1);
+    let kept = id(&kept_spec);
     let mut child = Process::new(std::env::current_exe().unwrap())
         .args([
             "--exact",
@@ -424,14 +312,15 @@ fn a_killed_clients_batch_is_freed() {
                 .map(|id| id.parse::<u64>().unwrap())
         })
         .expect("the child reports its batch");
-    staying.call(Command::Describe, batch, &json!({})).unwrap();
+    let e = refusal(staying.call(Command::Describe, batch, &json!({})));
+    assert!(e.contains("belongs to another client"), "{e}");
     child.kill().unwrap(); // SIGKILL: no chance to close anything
     child.wait().unwrap();
     assert_freed(&staying, batch);
     staying
         .call(Command::Reset, kept, &json!({"seed": 2}))
         .unwrap();
-    let mut stepper = staying.stepper(kept).unwrap();
+    let mut stepper = staying.stepper(&kept_spec).unwrap();
     stepper.step(&[0.0; 2]).unwrap();
     drop(stepper);
     drop(staying);
@@ -440,19 +329,14 @@ fn a_killed_clients_batch_is_freed() {
 
 #[test]
 fn a_killed_server_is_reported_and_a_new_one_starts_over_its_remains() {
-    let name = format!("tensiongym-test-{}-r", std::process::id());
+    let name = unique("r");
     let mut server = Server::start(&name);
     let mut c = connect(&name);
     c.set_timeout(Duration::from_secs(30));
-    let (status, batch, _) = call(
-        &c,
-        Command::Create as u32,
-        0,
-        json!({"config": config(), "num_envs": 1}),
-    );
-    assert_eq!(status, 0);
-    c.call(Command::Reset, batch, &json!({"seed": 1})).unwrap();
-    let mut stepper = c.stepper(batch).unwrap();
+    let spec = create(&c, 1);
+    c.call(Command::Reset, id(&spec), &json!({"seed": 1}))
+        .unwrap();
+    let mut stepper = c.stepper(&spec).unwrap();
     stepper.step(&[0.0; 2]).unwrap();
     server.0.kill().unwrap(); // SIGKILL: its shared memory stays behind
     server.0.wait().unwrap();
@@ -464,13 +348,7 @@ fn a_killed_server_is_reported_and_a_new_one_starts_over_its_remains() {
     drop(c);
     let restarted = Server::start(&name);
     let c = connect(&name);
-    let (status, _, e) = call(
-        &c,
-        Command::Create as u32,
-        0,
-        json!({"config": config(), "num_envs": 1}),
-    );
-    assert_eq!(status, 0, "{e}");
+    create(&c, 1);
     drop(c);
     assert!(restarted.interrupt().success());
 }
@@ -519,16 +397,17 @@ fn the_latency_benchmark_times_every_case() {
 
 #[test]
 fn sigterm_stops_a_server_busy_with_a_stepping_client() {
-    let name = format!("tensiongym-test-{}-t", std::process::id());
+    let name = unique("t");
     let mut server = Server::start_with(&name, &["--spin-us", "100000", "--transport-only"]);
     let client_name = name.clone();
     let (stepping, started) = std::sync::mpsc::channel();
     // A client stepping without pause: the server never leaves its loop.
     let client = std::thread::spawn(move || {
         let c = connect(&client_name);
-        let batch = create(&c, 1);
-        c.call(Command::Reset, batch, &json!({"seed": 1})).unwrap();
-        let mut stepper = c.stepper(batch).unwrap();
+        let spec = create(&c, 1);
+        c.call(Command::Reset, id(&spec), &json!({"seed": 1}))
+            .unwrap();
+        let mut stepper = c.stepper(&spec).unwrap();
         let mut steps = 0u64;
         while stepper.step(&[0.0; 2]).is_ok() {
             steps += 1;

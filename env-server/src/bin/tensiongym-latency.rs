@@ -272,7 +272,7 @@ fn time_server(args: &Args, envs: usize, spin: bool) -> anyhow::Result<(f64, f64
         "observation length is not {OBSERVATION_LEN}"
     );
     c.call(Command::Reset, batch, &json!({"seed": 1}))?;
-    let mut stepper = c.stepper(batch)?;
+    let mut stepper = c.stepper(&spec)?;
     let expected = body_len(envs);
     let actions = vec![0.1f32; 2 * envs];
     let warm_up = args.steps / 10;

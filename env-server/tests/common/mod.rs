@@ -1,0 +1,154 @@
+//! What the server tests share: a server child process with its log, a
+//! connection, and small helpers for calls and replies.
+
+#![allow(dead_code)] // each test binary uses its own part of this module
+
+use std::process::{Child, Command as Process, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+use env_server::client::{ClientError, Connection};
+use env_server::protocol::Command;
+use serde_json::{Value, json};
+
+pub struct Server(pub Child);
+
+/// Where server `name` writes its log, for the failure messages.
+pub fn log_path(name: &str) -> std::path::PathBuf {
+    std::env::temp_dir().join(format!("{name}.log"))
+}
+
+/// Server `name`'s log so far.
+pub fn server_log(name: &str) -> String {
+    std::fs::read_to_string(log_path(name)).unwrap_or_default()
+}
+
+/// A server name unique to this test process and `tag`.
+pub fn unique(tag: &str) -> String {
+    format!("tensiongym-test-{}-{tag}", std::process::id())
+}
+
+impl Server {
+    /// A server named `name` that admits enough threads for a few batches
+    /// whatever the machine's cores.
+    pub fn start(name: &str) -> Self {
+        Self::start_with(name, &[])
+    }
+
+    pub fn start_with(name: &str, args: &[&str]) -> Self {
+        let log = std::fs::File::create(log_path(name)).unwrap();
+        Self(
+            Process::new(env!("CARGO_BIN_EXE_tensiongym-server"))
+                .args(["--name", name, "--max-threads", "8"])
+                .args(args)
+                .stderr(Stdio::from(log))
+                .spawn()
+                .expect("server starts"),
+        )
+    }
+
+    pub fn pid(&self) -> String {
+        self.0.id().to_string()
+    }
+
+    /// Sends `signal` (a `kill` name: INT, TERM, CONT, STOP, …).
+    pub fn signal(&self, signal: &str) {
+        let status = Process::new("kill")
+            .args([&format!("-{signal}"), &self.pid()])
+            .status()
+            .unwrap();
+        assert!(status.success(), "kill -{signal}");
+    }
+
+    /// The exit status, if the server has exited within `patience`.
+    pub fn exited_within(&mut self, patience: Duration) -> Option<ExitStatus> {
+        let deadline = Instant::now() + patience;
+        loop {
+            if let Some(status) = self.0.try_wait().unwrap() {
+                return Some(status);
+            }
+            if Instant::now() >= deadline {
+                return None;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// SIGINT, then the exit status.
+    pub fn interrupt(mut self) -> ExitStatus {
+        self.signal("INT");
+        self.exited_within(Duration::from_secs(10))
+            .expect("the server ignored SIGINT")
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Connects to server `name`, with the server's log in the panic message.
+pub fn connect(name: &str) -> Connection {
+    Connection::open(name, Duration::from_secs(20))
+        .unwrap_or_else(|e| panic!("{e}; server log:\n{}", server_log(name)))
+}
+
+/// A control call: (status, batch, reply JSON).
+pub fn call(c: &Connection, command: u32, batch: u64, body: Value) -> (u32, u64, Value) {
+    let bytes = serde_json::to_vec(&body).unwrap();
+    let (status, batch, reply) = c
+        .call_raw(command, batch, 0, &bytes)
+        .unwrap_or_else(|e| panic!("{e}; server log:\n{}", server_log(c.name())));
+    (status, batch, serde_json::from_slice(&reply).unwrap())
+}
+
+/// The message of a refusal.
+pub fn refusal<T: std::fmt::Debug>(result: Result<T, ClientError>) -> String {
+    match result {
+        Err(ClientError::Refused(message)) => message,
+        other => panic!("expected a refusal, got {other:?}"),
+    }
+}
+
+pub fn f32s(bytes: &[u8]) -> Vec<f32> {
+    bytes
+        .chunks_exact(4)
+        .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
+        .collect()
+}
+
+pub fn f64s(bytes: &[u8]) -> Vec<f64> {
+    bytes
+        .chunks_exact(8)
+        .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+        .collect()
+}
+
+pub fn f32_bytes(values: &[f32]) -> Vec<u8> {
+    values.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+/// A short flat scenario in valve mode (no controllers needed in-process).
+pub fn config() -> Value {
+    json!({
+        "action_mode": "valve",
+        "scenario": {"kind": "flat", "speed_kmh": 20, "duration": 0.03},
+    })
+}
+
+/// Creates a one-thread batch of `num_envs` envs of [`config`] on `c`; its
+/// description.
+pub fn create(c: &Connection, num_envs: usize) -> Value {
+    c.call(
+        Command::Create,
+        0,
+        &json!({"config": config(), "num_envs": num_envs, "threads": 1}),
+    )
+    .unwrap_or_else(|e| panic!("{e}; server log:\n{}", server_log(c.name())))
+}
+
+/// The id in a batch description.
+pub fn id(description: &Value) -> u64 {
+    description["batch"].as_u64().expect("a batch id")
+}
