@@ -19,12 +19,14 @@ import gymnasium
 
 from .env import TensionerEnv
 from .errors import (
+    BatchClosed,
     ClosedError,
     ProtocolMismatch,
     ServerGone,
     ServerNotFound,
     ServerRefused,
     ServerTimeout,
+    ServerUnresponsive,
     TensiongymError,
 )
 from .launcher import PrivateServer, find_server_binary
@@ -32,6 +34,7 @@ from .session import CONFIG_KEYS, InvalidConfig
 from .vector import TensionerVectorEnv
 
 __all__ = [
+    "BatchClosed",
     "CONFIG_KEYS",
     "ClosedError",
     "InvalidConfig",
@@ -41,6 +44,7 @@ __all__ = [
     "ServerNotFound",
     "ServerRefused",
     "ServerTimeout",
+    "ServerUnresponsive",
     "TensionerEnv",
     "TensionerVectorEnv",
     "TensiongymError",

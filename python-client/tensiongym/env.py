@@ -77,9 +77,12 @@ class TensionerEnv(gym.Env[np.ndarray, np.ndarray]):
     ## Arguments
 
     ``gymnasium.make("tensiongym/ActiveTensioner-v0", render_mode=None,
-    server=None, timeout=120.0, spin_us=0, render_size=(960, 360),
-    config=None, **config_keys)``: ``server`` names a running server
-    (``None`` starts a private one, stopped on ``close()``); config keys
+    server=None, timeout=120.0, unresponsive_after=5.0, spin_us=0,
+    render_size=(960, 360), config=None, **config_keys)``: ``server``
+    names a running server (``None`` starts a private one, stopped on
+    ``close()``); ``timeout`` is the longest wait for one reply (s), and
+    ``unresponsive_after`` how long a silent server heartbeat is tolerated
+    before :class:`tensiongym.ServerUnresponsive` (s); config keys
     (``scenario``, ``action_mode``, ``control_period``, ``reward``,
     ``randomisation``, …) pass through to the server's config.
 
@@ -96,6 +99,7 @@ class TensionerEnv(gym.Env[np.ndarray, np.ndarray]):
         *,
         server: str | None = None,
         timeout: float = 120.0,
+        unresponsive_after: float = 5.0,
         spin_us: int = 0,
         render_size: tuple[int, int] = RENDER_SIZE,
         config: dict[str, Any] | None = None,
@@ -104,8 +108,15 @@ class TensionerEnv(gym.Env[np.ndarray, np.ndarray]):
         check_render_mode(render_mode)
         self.render_mode = render_mode
         self.render_size = render_size
+        self._session: BatchSession | None = None  # so that close() after a failed start is a no-op
         self._session = BatchSession(
-            1, "disabled", build_config(config, config_keys), server=server, timeout=timeout, spin_us=spin_us
+            1,
+            "disabled",
+            build_config(config, config_keys),
+            server=server,
+            timeout=timeout,
+            unresponsive_after=unresponsive_after,
+            spin_us=spin_us,
         )
         spec = self._session.spec
         self.observation_space = observation_space(spec)
@@ -163,5 +174,6 @@ class TensionerEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def close(self) -> None:
         """Frees the env and stops a private server; idempotent."""
-        self._session.close()
+        if self._session is not None:
+            self._session.close()
         super().close()

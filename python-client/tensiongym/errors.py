@@ -17,8 +17,19 @@ class ServerGone(TensiongymError):
     """The server went away (killed, crashed or stopped) during a call."""
 
 
+class ServerUnresponsive(TensiongymError):
+    """The server is running but its heartbeat stopped (a stopped process,
+    a debugger holding it): nothing it was asked will be answered."""
+
+
 class ServerTimeout(TensiongymError):
-    """The server did not answer within the timeout."""
+    """The server is alive and beating but did not answer within the
+    timeout."""
+
+
+class BatchClosed(TensiongymError):
+    """The batch is gone (closed, or freed by the server) while its server
+    is still up."""
 
 
 class ServerRefused(TensiongymError):

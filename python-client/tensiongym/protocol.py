@@ -11,7 +11,16 @@ from __future__ import annotations
 
 import ctypes
 
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2
+
+REPLY_EVENT = 0
+"""The event id of ``P/response`` notifications that follow a reply."""
+
+HEARTBEAT_EVENT = 1
+"""The event id of the server's heartbeat on ``P/response``."""
+
+HEARTBEAT_INTERVAL = 1.0
+"""Seconds between two heartbeats of a server, whatever its batches do."""
 
 HANDSHAKE, CREATE, RESET, CLOSE, DESCRIBE, SNAPSHOT, RESTORE, RENDER, SET_CONFIG = range(1, 10)
 """Control command numbers."""
@@ -105,13 +114,10 @@ def control_service(prefix: str) -> str:
     return f"{prefix}/control"
 
 
-def step_service(prefix: str, batch: int) -> str:
-    """``P/batch/<id>/step``."""
-    return f"{prefix}/batch/{batch}/step"
-
-
 def request_event(prefix: str) -> str:
-    """``P/request``: notified by clients after sending."""
+    """``P/request``: notified by clients after sending a control request
+    (a step notifies its batch's own ``step_event``, named in the create
+    reply with its ``step_service``)."""
     return f"{prefix}/request"
 
 

@@ -28,7 +28,8 @@ class TensionerVecEnv(VecEnv):
         num_envs: envs in the batch.
         server: a running server's name; ``None`` starts a private one.
         render_mode: ``None`` or ``"rgb_array"`` (``get_images``).
-        threads, timeout, spin_us: as for :class:`tensiongym.TensionerVectorEnv`.
+        threads, timeout, unresponsive_after, spin_us: as for
+            :class:`tensiongym.TensionerVectorEnv`.
         config, **config_keys: the env config (``scenario``,
             ``action_mode``, ``reward``, ``randomisation``, …).
     """
@@ -41,12 +42,14 @@ class TensionerVecEnv(VecEnv):
         render_mode: str | None = None,
         threads: int = 0,
         timeout: float = 120.0,
+        unresponsive_after: float = 5.0,
         spin_us: int = 0,
         render_size: tuple[int, int] = RENDER_SIZE,
         config: dict[str, Any] | None = None,
         **config_keys: Any,
     ) -> None:
         check_render_mode(render_mode)
+        self._session: BatchSession | None = None  # so that close() after a failed start is a no-op
         self._session = BatchSession(
             num_envs,
             "same_step",
@@ -54,6 +57,7 @@ class TensionerVecEnv(VecEnv):
             server=server,
             threads=threads,
             timeout=timeout,
+            unresponsive_after=unresponsive_after,
             spin_us=spin_us,
         )
         self._render_mode = render_mode
@@ -103,7 +107,8 @@ class TensionerVecEnv(VecEnv):
         return observations, rewards, dones, infos
 
     def close(self) -> None:
-        self._session.close()
+        if self._session is not None:
+            self._session.close()
 
     def _indices(self, indices: VecEnvIndices) -> list[int]:
         if indices is None:

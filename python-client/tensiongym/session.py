@@ -62,8 +62,11 @@ class BatchSession:
         autoreset: ``"next_step"``, ``"same_step"`` or ``"disabled"``.
         config: the env-core config (JSON-like dict).
         server: the name of a running server; ``None`` starts a private one.
-        threads: the batch's worker threads on the server (0: all cores).
+        threads: the batch's physics threads on the server (0: all that
+            are free; a private server's are all the cores).
         timeout: longest wait for one reply, s.
+        unresponsive_after: how long a silent server heartbeat is
+            tolerated, s.
         spin_us: µs of busy-polling before blocking, on both ends when the
             server is private.
     """
@@ -77,6 +80,7 @@ class BatchSession:
         server: str | None = None,
         threads: int = 0,
         timeout: float = 120.0,
+        unresponsive_after: float = 5.0,
         spin_us: int = 0,
         transport_only: bool = False,
     ) -> None:
@@ -90,7 +94,11 @@ class BatchSession:
         private = PrivateServer(spin_us=spin_us, transport_only=transport_only) if server is None else None
         try:
             self.connection = Connection(
-                private.name if private else server, timeout=timeout, spin_us=spin_us, server=private
+                private.name if private else server,
+                timeout=timeout,
+                unresponsive_after=unresponsive_after,
+                spin_us=spin_us,
+                server=private,
             )
         except BaseException:
             if private is not None:
@@ -124,7 +132,7 @@ class BatchSession:
         self.info_names: list[str] = [c["name"] for c in spec["info_columns"]]
         self.metric_names: list[str] = list(spec["metric_names"])
         self.config = config
-        self._stepper = self.connection.stepper(self.batch, self.num_envs)
+        self._stepper = self.connection.stepper(spec, self.num_envs)
 
     @property
     def closed(self) -> bool:

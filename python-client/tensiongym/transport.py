@@ -4,8 +4,14 @@
 :class:`Stepper` talks to one batch's ``P/batch/<id>/step`` and exposes the
 step reply's sections as numpy arrays over shared memory. Every wait polls
 (optionally spinning first), then blocks on the ``P/response`` event in
-50 ms slices, checks the server's liveness every 200 ms and gives up after
-the timeout, so no call hangs.
+50 ms slices, checks the server's liveness every 200 ms, raises
+:class:`ServerUnresponsive` when the server's heartbeat (one a second) has
+been silent for ``unresponsive_after`` seconds, and gives up after the
+timeout, so no call hangs.
+
+The iceoryx2 config (root folder, file prefix) is the file named by the
+``TENSIONGYM_IOX2_CONFIG`` environment variable, as for the server, or
+iceoryx2's own.
 
 Two workarounds for iceoryx2 0.10.0's Python bindings (see
 ``env-server/docs/iceoryx2-0.10-notes.md``): slice lengths are taken from
@@ -19,6 +25,7 @@ import ctypes
 import gc
 import json
 import math
+import os
 import time
 from typing import Any
 
@@ -26,17 +33,43 @@ import iceoryx2 as iox2
 import numpy as np
 
 from . import protocol
-from .errors import ClosedError, ProtocolMismatch, ServerGone, ServerNotFound, ServerRefused, ServerTimeout
+from .errors import (
+    BatchClosed,
+    ClosedError,
+    ProtocolMismatch,
+    ServerGone,
+    ServerNotFound,
+    ServerRefused,
+    ServerTimeout,
+    ServerUnresponsive,
+)
 from .launcher import PrivateServer
 
 _LIVENESS_CHECK = 0.2
 _SLICE = 0.05
+
+CONFIG_VARIABLE = "TENSIONGYM_IOX2_CONFIG"
+"""The environment variable naming an iceoryx2 TOML config, read by the
+server and the clients alike."""
 
 iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
 
 
 def _service(name: str) -> iox2.ServiceName:
     return iox2.ServiceName.new(name)
+
+
+def _node() -> Any:
+    """A node under the config ``TENSIONGYM_IOX2_CONFIG`` names, if any."""
+    builder = iox2.NodeBuilder.new()
+    path = os.environ.get(CONFIG_VARIABLE)
+    if path:
+        try:
+            config = iox2.config.from_file(iox2.FilePath.new(path))
+        except Exception as e:
+            raise ValueError(f"{CONFIG_VARIABLE}={path!r} is not a readable iceoryx2 config: {e}") from None
+        builder = builder.config(config)
+    return builder.create(iox2.ServiceType.Ipc)
 
 
 class Connection:
@@ -49,6 +82,9 @@ class Connection:
         spin_us: µs of busy-polling before blocking on each reply.
         wait: how long to wait for the server to appear, s.
         server: the private server this connection owns (stopped on close).
+        unresponsive_after: how long a wait tolerates a silent heartbeat
+            before raising :class:`ServerUnresponsive`, s (the server beats
+            once a second).
     """
 
     def __init__(
@@ -59,18 +95,25 @@ class Connection:
         spin_us: int = 0,
         wait: float = 20.0,
         server: PrivateServer | None = None,
+        unresponsive_after: float = 5.0,
     ) -> None:
-        if timeout <= 0:
+        if not timeout > 0:
             raise ValueError(f"timeout = {timeout}: must be > 0 s")
         if spin_us < 0:
             raise ValueError(f"spin_us = {spin_us}: must be ≥ 0")
+        if not unresponsive_after >= 2 * protocol.HEARTBEAT_INTERVAL:
+            raise ValueError(
+                f"unresponsive_after = {unresponsive_after}: must be ≥ {2 * protocol.HEARTBEAT_INTERVAL} s "
+                f"(the server beats every {protocol.HEARTBEAT_INTERVAL} s)"
+            )
         self.name = name
         self.timeout = float(timeout)
         self.spin = spin_us * 1e-6
+        self.unresponsive_after = float(unresponsive_after)
         self.server = server
         self._closed = False
         self._steppers: list[Stepper] = []
-        self.node = iox2.NodeBuilder.new().create(iox2.ServiceType.Ipc)
+        self.node = _node()
         try:
             self._open(wait)
         except BaseException:
@@ -180,14 +223,15 @@ class Connection:
             raise ServerRefused(message)
         return reply
 
-    def _wait(self, pending: Any) -> Any:
-        """The response to ``pending``: spinning first, then blocking."""
+    def _wait(self, pending: Any, batch: int | None = None) -> Any:
+        """The response to ``pending`` (a step of ``batch``, or a control
+        request): spinning first, then blocking."""
         started = time.monotonic()
         while time.monotonic() - started < self.spin:
             response = pending.receive()
             if response is not None:
                 return response
-        checked = time.monotonic()
+        checked = heard = time.monotonic()
         while True:
             response = pending.receive()
             if response is not None:
@@ -195,25 +239,41 @@ class Connection:
             now = time.monotonic()
             if now - checked >= _LIVENESS_CHECK:
                 checked = now
-                self._check_liveness(pending)
+                self._check_liveness(pending, batch)
+            if now - heard >= self.unresponsive_after:
+                raise ServerUnresponsive(
+                    f"the tensiongym-server {self.name!r} is running but has sent no heartbeat for "
+                    f"{now - heard:.1f} s (stopped, or held by a debugger?)"
+                )
             if now - started >= self.timeout:
                 raise ServerTimeout(f"no reply from the tensiongym-server {self.name!r} within {self.timeout} s")
-            self._listener.timed_wait(iox2.Duration.from_secs_f64(_SLICE))
+            for activation in self._listener.timed_wait(iox2.Duration.from_secs_f64(_SLICE)):
+                if activation.id.as_value == protocol.HEARTBEAT_EVENT:
+                    heard = time.monotonic()
 
-    def _check_liveness(self, pending: Any) -> None:
+    def _check_liveness(self, pending: Any, batch: int | None) -> None:
         gone = self.server is not None and not self.server.alive()
         if not gone:
             self.node.try_cleanup_dead_nodes()
             gone = not pending.is_connected or pending.number_of_server_connections == 0
         # A reply may have landed just before the disconnect.
-        if gone and not pending.has_response:
-            detail = f"; its log ends:\n{self.server.log_tail()}" if self.server is not None else ""
-            raise ServerGone(f"the tensiongym-server {self.name!r} is gone{detail}")
+        if not gone or pending.has_response:
+            return
+        if batch is not None and self._server_present():
+            raise BatchClosed(f"batch {batch} of the tensiongym-server {self.name!r} is closed (the server is still up)")
+        detail = f"; its log ends:\n{self.server.log_tail()}" if self.server is not None else ""
+        raise ServerGone(f"the tensiongym-server {self.name!r} is gone{detail}")
 
-    def stepper(self, batch: int, num_envs: int) -> Stepper:
-        """A stepper for ``batch``."""
+    def _server_present(self) -> bool:
+        """Whether the control service is still served."""
+        alive = self.server is None or self.server.alive()
+        return alive and self._control_service.dynamic_config.number_of_servers > 0
+
+    def stepper(self, spec: dict[str, Any], num_envs: int) -> Stepper:
+        """A stepper for the batch that ``spec`` (its create reply)
+        describes."""
         self._check_open()
-        stepper = Stepper(self, batch, num_envs)
+        stepper = Stepper(self, spec, num_envs)
         self._steppers.append(stepper)
         return stepper
 
@@ -270,14 +330,17 @@ class StepReply:
 
 
 class Stepper:
-    """The step client of one batch of ``num_envs`` envs."""
+    """The step client of one batch of ``num_envs`` envs, from the batch's
+    create reply ``spec`` (its ``step_service`` and ``step_event``)."""
 
-    def __init__(self, connection: Connection, batch: int, num_envs: int) -> None:
+    def __init__(self, connection: Connection, spec: dict[str, Any], num_envs: int) -> None:
         self.connection = connection
-        self.batch = batch
+        self.batch = spec["batch"]
         self.num_envs = num_envs
+        self._event = connection.node.service_builder(_service(spec["step_event"])).event().open()
+        self._notifier = self._event.notifier_builder().create()
         self._service = (
-            connection.node.service_builder(_service(protocol.step_service(connection.name, batch)))
+            connection.node.service_builder(_service(spec["step_service"]))
             .request_response(iox2.Slice[ctypes.c_float], iox2.Slice[ctypes.c_uint8])
             .request_header(protocol.StepRequest)
             .response_header(protocol.StepResponse)
@@ -310,8 +373,8 @@ class Stepper:
         ctypes.memmove(request.payload_ptr, actions.ctypes.data, 4 * count)
         pending = request.assume_init().send()
         try:
-            self.connection._notifier.notify()
-            response = self.connection._wait(pending)
+            self._notifier.notify()
+            response = self.connection._wait(pending, self.batch)
         except BaseException:
             pending.delete()
             raise
@@ -344,9 +407,10 @@ class Stepper:
             pending.delete()
 
     def close(self) -> None:
-        """Deletes the port; idempotent."""
+        """Deletes the ports; idempotent."""
         self.release()
         if self._client is not None:
             self._client.delete()
-            self._client = None
-            self._service = None
+            self._notifier.delete()
+            self._client = self._notifier = None
+            self._service = self._event = None

@@ -38,7 +38,8 @@ class TensionerVectorEnv(gym.vector.VectorEnv):
 
     ``gymnasium.make_vec("tensiongym/ActiveTensioner-v0", num_envs=4,
     autoreset_mode=AutoresetMode.NEXT_STEP, render_mode=None, copy=True,
-    server=None, threads=0, timeout=120.0, spin_us=0, config=None,
+    server=None, threads=0, timeout=120.0, unresponsive_after=5.0,
+    spin_us=0, config=None,
     **config_keys)``.
 
     - ``autoreset_mode``: ``NEXT_STEP`` (gymnasium's default: the step after
@@ -50,7 +51,12 @@ class TensionerVectorEnv(gym.vector.VectorEnv):
     - ``copy``: ``True`` returns observations the caller owns; ``False``
       returns read-only views of the server's reply in shared memory, valid
       until the next ``step``/``reset``/``close``.
-    - ``threads``: the batch's worker threads on the server (0: all cores).
+    - ``threads``: the batch's physics threads on the server (0: all that
+      the server's ``--max-threads`` leaves free; a private server's are
+      all the cores).
+    - ``timeout``: the longest wait for one reply, s; ``unresponsive_after``:
+      how long a silent server heartbeat is tolerated before
+      :class:`tensiongym.ServerUnresponsive`, s.
 
     ## Infos
 
@@ -72,6 +78,7 @@ class TensionerVectorEnv(gym.vector.VectorEnv):
         server: str | None = None,
         threads: int = 0,
         timeout: float = 120.0,
+        unresponsive_after: float = 5.0,
         spin_us: int = 0,
         render_size: tuple[int, int] = RENDER_SIZE,
         config: dict[str, Any] | None = None,
@@ -79,6 +86,7 @@ class TensionerVectorEnv(gym.vector.VectorEnv):
     ) -> None:
         mode = _mode(autoreset_mode)
         check_render_mode(render_mode)
+        self._session: BatchSession | None = None  # so that close() after a failed start is a no-op
         self._session = BatchSession(
             num_envs,
             _MODES[mode],
@@ -86,6 +94,7 @@ class TensionerVectorEnv(gym.vector.VectorEnv):
             server=server,
             threads=threads,
             timeout=timeout,
+            unresponsive_after=unresponsive_after,
             spin_us=spin_us,
         )
         spec = self._session.spec
@@ -194,4 +203,5 @@ class TensionerVectorEnv(gym.vector.VectorEnv):
         return self._session.set_config(field, value)
 
     def close_extras(self, **kwargs: Any) -> None:
-        self._session.close()
+        if self._session is not None:
+            self._session.close()
