@@ -11,8 +11,8 @@ fn main() -> ExitCode {
     match cli::run(args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("tensiongym-sim: error: {e:#}");
-            ExitCode::FAILURE
+            eprintln!("tensiongym-sim: error: {}", cli::message(&e));
+            ExitCode::from(cli::exit_code(&e))
         }
     }
 }

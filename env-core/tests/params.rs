@@ -1,7 +1,10 @@
 //! Parameter files: defaults, partial files, round trips and clear errors.
 
 use env_core::VehicleParams;
+use env_core::env::EnvConfig;
+use env_core::env::config::MAX_BUMPS;
 use env_core::params::LoadError;
+use env_core::vehicle::params::MIN_STEP;
 
 #[test]
 fn defaults_are_valid_and_round_trip_through_toml_and_json() {
@@ -40,4 +43,33 @@ fn bad_files_name_the_field() {
     );
     let e = VehicleParams::from_toml("[running_gear]\nroller_radius = \"big\"\n").unwrap_err();
     assert!(e.to_string().contains("roller_radius"), "{e}");
+}
+
+#[test]
+fn steps_and_counts_that_ask_for_unbounded_work_are_rejected() {
+    // 1e-12 s would take 1e12 force evaluations a simulated second.
+    let e = VehicleParams::from_toml("[integration]\nstep = 1e-12\n").unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("integration.step = 0.000000000001: below 1e-6 s"),
+        "{e}"
+    );
+    let finest = format!("[integration]\nstep = {MIN_STEP}\n");
+    assert_eq!(
+        VehicleParams::from_toml(&finest).unwrap().integration.step,
+        MIN_STEP
+    );
+
+    let e = EnvConfig::from_json(&format!(
+        r#"{{"scenario": {{"kind": "train", "max_bumps": {}}}}}"#,
+        MAX_BUMPS + 1
+    ))
+    .unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("scenario.max_bumps = 101: at most 100"),
+        "{e}"
+    );
+    let most = format!(r#"{{"scenario": {{"kind": "train", "max_bumps": {MAX_BUMPS}}}}}"#);
+    EnvConfig::from_json(&most).unwrap();
 }

@@ -2,44 +2,51 @@
 //! in parallel; metrics tables and figures into a directory.
 
 use std::path::PathBuf;
+use std::str::FromStr;
 use std::time::Instant;
 
-use anyhow::{Context, bail};
 use baselines::bench::{
     self, ControllerKind, Job, JobResult, ScenarioKind, Settings, Variant, figures, output,
 };
-use env_core::vehicle::params::Scheme;
 use serde_json::json;
 
 use super::scenario_args::Integrator;
+use super::{InputContext, bad};
 
 #[derive(clap::Args)]
 pub struct Args {
-    /// Controllers, comma-separated: envelope-pid, envelope-pid-paper, locked, huh, link.
+    /// Controllers, comma-separated, each once: envelope-pid,
+    /// envelope-pid-paper, locked, huh, link.
     #[arg(
         long,
         default_value = "envelope-pid,locked,huh,link",
         value_delimiter = ','
     )]
     controllers: Vec<String>,
-    /// Scenarios, comma-separated: obstacles, flat (20 km/h), parked (0.1 km/h), dNN (class D, 200 m, at NN km/h).
+    /// Scenarios, comma-separated, each once: obstacles, flat (20 km/h),
+    /// parked (0.1 km/h), dNN (class D over --length, at NN km/h, above 0 and
+    /// at most 80).
     #[arg(
         long,
         default_value = "obstacles,d10,d20,d30,d40",
         value_delimiter = ','
     )]
     scenarios: Vec<String>,
-    /// Seeds: A..B (inclusive) or a comma-separated list. They seed the
-    /// class-D roads; the obstacle course is the same for every seed.
+    /// Seeds: A..B (inclusive) or a comma-separated list, at most 10000, each
+    /// once. They seed the class-D roads; the obstacle course is the same for
+    /// every seed.
     #[arg(long, default_value = "1..5")]
     seeds: String,
     /// Directory for metrics.json, metrics.csv and the figures (created).
     #[arg(long)]
     out: PathBuf,
-    /// Rough-section length of the class-D roads (m).
+    /// Rough-section length of the class-D roads (m), above 0 and at most
+    /// 10000.
     #[arg(long, default_value_t = 200.0)]
     length: f64,
-    /// Length of the obstacle, flat and parked runs (s).
+    /// Length of the obstacle, flat and parked runs (s), above 0 and at most
+    /// 3600. Any run is limited to 3.6e7 physics steps: 3600 s at the
+    /// default 1e-4 s integration step, less at a finer one.
     #[arg(long, default_value_t = 10.0)]
     duration: f64,
     /// Skip the robustness runs (envelope PID on the obstacles with Kq +50 %,
@@ -49,7 +56,7 @@ pub struct Args {
     /// Skip the figures.
     #[arg(long)]
     no_figures: bool,
-    /// Worker threads (0: one per core).
+    /// Worker threads: 0 (one per core) … the number of cores.
     #[arg(long, default_value_t = 0)]
     threads: usize,
     /// Time-stepping scheme; the parameters' default if omitted.
@@ -60,70 +67,98 @@ pub struct Args {
     params: Option<PathBuf>,
 }
 
-/// Checks `--length` (m) and `--duration` (s), shared by `bench` and `tune`.
-pub fn check_run_lengths(length: f64, duration: f64) -> anyhow::Result<()> {
-    if !(length > 0.0 && length <= 10_000.0) {
-        bail!("--length {length}: must be above 0 and at most 10000 m");
-    }
-    if !(duration > 0.0 && duration <= 3600.0) {
-        bail!("--duration {duration}: must be above 0 and at most 3600 s");
-    }
-    Ok(())
-}
+/// Most seeds a run may name.
+const MAX_SEEDS: usize = 10_000;
 
-/// Parses `A..B` (inclusive) or `a,b,c`.
+/// Parses `A..B` (inclusive) or `a,b,c`: at most [`MAX_SEEDS`], none twice.
 pub fn parse_seeds(text: &str) -> anyhow::Result<Vec<u64>> {
-    let bad =
+    let bad_seeds =
         || format!("--seeds {text:?}: use A..B (inclusive) or a comma-separated list of integers");
     let seeds: Vec<u64> = if let Some((a, b)) = text.split_once("..") {
-        let a: u64 = a.trim().parse().with_context(bad)?;
-        let b: u64 = b.trim().parse().with_context(bad)?;
+        let a: u64 = a.trim().parse().input_context(bad_seeds)?;
+        let b: u64 = b.trim().parse().input_context(bad_seeds)?;
         if b < a {
-            bail!("--seeds {text:?}: the range is empty ({b} < {a})");
+            return Err(bad(format!(
+                "--seeds {text:?}: the range is empty ({b} < {a})"
+            )));
         }
-        if b - a >= 10_000 {
-            bail!("--seeds {text:?}: at most 10000 seeds");
+        if b - a >= MAX_SEEDS as u64 {
+            return Err(bad(format!("--seeds {text:?}: at most {MAX_SEEDS} seeds")));
         }
         (a..=b).collect()
     } else {
         text.split(',')
-            .map(|s| s.trim().parse::<u64>().with_context(bad))
+            .map(|s| s.trim().parse::<u64>().input_context(bad_seeds))
             .collect::<anyhow::Result<_>>()?
     };
-    if seeds.is_empty() {
-        bail!(bad());
+    if seeds.len() > MAX_SEEDS {
+        return Err(bad(format!("--seeds {text:?}: at most {MAX_SEEDS} seeds")));
+    }
+    if let Some(k) = first_repeat(&seeds) {
+        return Err(bad(format!(
+            "--seeds {text:?}: {} is named twice",
+            seeds[k]
+        )));
     }
     Ok(seeds)
 }
 
+/// The index of the first item of `items` that an earlier one equals: a
+/// repeated controller, scenario or seed would count twice in the means.
+fn first_repeat<T: PartialEq>(items: &[T]) -> Option<usize> {
+    (0..items.len()).find(|&k| items[..k].contains(&items[k]))
+}
+
+/// Parses the comma-separated names of `flag`, none twice.
+fn parse_names<T: FromStr<Err = String> + PartialEq>(
+    flag: &str,
+    names: &[String],
+) -> anyhow::Result<Vec<T>> {
+    let parsed: Vec<T> = names
+        .iter()
+        .map(|name| {
+            name.parse()
+                .map_err(|e| bad(format!("{flag} {name:?}: {e}")))
+        })
+        .collect::<anyhow::Result<_>>()?;
+    if let Some(k) = first_repeat(&parsed) {
+        return Err(bad(format!("{flag}: {:?} is named twice", names[k])));
+    }
+    Ok(parsed)
+}
+
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let controllers: Vec<ControllerKind> = args
-        .controllers
-        .iter()
-        .map(|c| c.parse().map_err(anyhow::Error::msg))
-        .collect::<anyhow::Result<_>>()?;
-    let scenarios: Vec<ScenarioKind> = args
-        .scenarios
-        .iter()
-        .map(|s| s.parse().map_err(anyhow::Error::msg))
-        .collect::<anyhow::Result<_>>()?;
+    let controllers: Vec<ControllerKind> = parse_names("--controllers", &args.controllers)?;
+    let scenarios: Vec<ScenarioKind> = parse_names("--scenarios", &args.scenarios)?;
     let seeds = parse_seeds(&args.seeds)?;
-    check_run_lengths(args.length, args.duration)?;
+    super::check_run_lengths(args.length, args.duration)?;
+    super::check_threads(args.threads)?;
+    let params = super::load_params(args.params.as_deref(), args.integrator)?;
+    for scenario in &scenarios {
+        let (what, seconds) = match scenario {
+            ScenarioKind::ClassD(kmh) => (
+                format!("--scenarios {} --length {}", scenario.name(), args.length),
+                args.length / (kmh / 3.6),
+            ),
+            _ => (
+                format!(
+                    "--scenarios {} --duration {}",
+                    scenario.name(),
+                    args.duration
+                ),
+                args.duration,
+            ),
+        };
+        super::check_steps(&what, seconds, params.integration.step)?;
+    }
     // Fail on an unwritable directory now, not after the runs.
     std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create --out {}", args.out.display()))?;
+        .input_context(|| format!("cannot create --out {}", args.out.display()))?;
     let probe = args.out.join(".tensiongym-write-test");
     std::fs::write(&probe, b"")
-        .with_context(|| format!("cannot write into --out {}", args.out.display()))?;
+        .input_context(|| format!("cannot write into --out {}", args.out.display()))?;
     std::fs::remove_file(&probe).ok();
 
-    let mut params = super::load_params(args.params.as_deref())?;
-    if let Some(i) = args.integrator {
-        params.integration.scheme = match i {
-            Integrator::Rk4 => Scheme::Rk4,
-            Integrator::Symplectic => Scheme::Symplectic,
-        };
-    }
     let mut jobs = Vec::new();
     for &controller in &controllers {
         for &scenario in &scenarios {

@@ -2,22 +2,25 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, bail};
-use env_core::vehicle::run::Run;
+use anyhow::Context;
 
+use super::bad;
 use super::scenario_args::ScenarioArgs;
+
+/// Largest image side (px), the renderer's limit: 8192² px is 200 MB of RGB.
+const MAX_SIDE: u32 = 8192;
 
 #[derive(clap::Args)]
 pub struct Args {
     #[command(flatten)]
     scenario: ScenarioArgs,
-    /// Simulated time to draw (s).
+    /// Simulated time to draw (s), from 0 to the scenario's end.
     #[arg(long)]
     time: f64,
-    /// Image width (px).
+    /// Image width (px), 1 … 8192.
     #[arg(long, default_value_t = 1400)]
     width: u32,
-    /// Image height (px).
+    /// Image height (px), 1 … 8192.
     #[arg(long, default_value_t = 900)]
     height: u32,
     /// Output file.
@@ -27,20 +30,30 @@ pub struct Args {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     if !(args.time.is_finite() && args.time >= 0.0) {
-        bail!(
+        return Err(bad(format!(
             "--time = {}: must be a non-negative number of seconds",
             args.time
-        );
+        )));
     }
-    let spec = args.scenario.spec();
-    let mut run = Run::new(args.scenario.params()?, &spec).context("cannot start the run")?;
-    if args.time > run.scenario().duration {
-        bail!(
+    for (flag, value) in [("--width", args.width), ("--height", args.height)] {
+        if !(1..=MAX_SIDE).contains(&value) {
+            return Err(bad(format!("{flag} = {value}: must be 1 … {MAX_SIDE} px")));
+        }
+    }
+    let (params, scenario) = args.scenario.checked()?;
+    if args.time > scenario.duration {
+        return Err(bad(format!(
             "--time = {} s is past the scenario's end at {} s",
-            args.time,
-            run.scenario().duration
-        );
+            args.time, scenario.duration
+        )));
     }
+    super::check_steps(
+        &format!("--time {}", args.time),
+        args.time,
+        params.integration.step,
+    )?;
+    super::check_writable("--png", &args.png)?;
+    let mut run = args.scenario.start(params, scenario)?;
     while run.sim().time() < args.time - 1e-9 {
         run.step().context("the simulation failed")?;
     }

@@ -10,9 +10,9 @@ use baselines::bench::ControllerKind;
 use env_core::vehicle::Vehicle;
 use env_core::vehicle::measure::{Measurements, UPPER_SPANS};
 use env_core::vehicle::params::Scheme;
-use env_core::vehicle::run::Run;
 use serde_json::json;
 
+use super::InputContext;
 use super::scenario_args::ScenarioArgs;
 
 #[derive(clap::Args)]
@@ -87,23 +87,23 @@ fn row(t: f64, m: &Measurements) -> String {
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let params = args.scenario.params()?;
+    let (params, scenario) = args.scenario.checked()?;
     let scheme = params.integration.scheme;
     let h = params.integration.step;
-    let spec = args.scenario.spec();
-    let nominal = Vehicle::new(params.clone()).context("invalid parameters")?;
-    let mut controller = args.tensioner.build(&nominal).map_err(anyhow::Error::msg)?;
-    let mut run = Run::new(params, &spec).context("cannot start the run")?;
+    super::check_steps(&args.scenario.describe(), scenario.duration, h)?;
     let mut out = match &args.csv {
         Some(path) => {
-            let file =
-                File::create(path).with_context(|| format!("cannot write {}", path.display()))?;
+            let file = File::create(path)
+                .input_context(|| format!("--csv {}: cannot write", path.display()))?;
             let mut w = BufWriter::new(file);
             writeln!(w, "{}", header())?;
             Some(w)
         }
         None => None,
     };
+    let nominal = Vehicle::new(params.clone()).context("invalid parameters")?;
+    let mut controller = args.tensioner.build(&nominal).map_err(anyhow::Error::msg)?;
+    let mut run = args.scenario.start(params, scenario)?;
     let per_sample = (SAMPLE / h).round().max(1.0) as usize;
     let wall = Instant::now();
     let mut steps = 0usize;

@@ -1,11 +1,18 @@
 //! Scenario and vehicle options shared by `run` and `render`.
 
 use std::path::PathBuf;
+use std::sync::Arc;
 
+use anyhow::Context;
 use env_core::VehicleParams;
 use env_core::road::RoadClass;
-use env_core::scenario::ScenarioSpec;
+use env_core::scenario::{Scenario, ScenarioSpec};
+use env_core::vehicle::Vehicle;
 use env_core::vehicle::params::Scheme;
+use env_core::vehicle::run::{Run, RunError};
+use env_core::vehicle::settle::SettleError;
+
+use super::InputContext;
 
 #[derive(Clone, Copy, clap::ValueEnum)]
 pub enum ScenarioKind {
@@ -25,6 +32,15 @@ pub enum Integrator {
     Symplectic,
 }
 
+impl Integrator {
+    pub fn scheme(self) -> Scheme {
+        match self {
+            Integrator::Rk4 => Scheme::Rk4,
+            Integrator::Symplectic => Scheme::Symplectic,
+        }
+    }
+}
+
 #[derive(clap::Args)]
 pub struct ScenarioArgs {
     /// Scenario.
@@ -33,16 +49,19 @@ pub struct ScenarioArgs {
     /// ISO 8608 class (iso8608).
     #[arg(long, default_value = "D")]
     class: RoadClass,
-    /// Cruising speed (km/h); obstacles default to 30, others to 20.
+    /// Cruising speed (km/h), above 0 and at most 80; obstacles default to
+    /// 30, others to 20.
     #[arg(long)]
     speed_kmh: Option<f64>,
-    /// Rough-section length (m, iso8608).
+    /// Rough-section length (m, iso8608), above 0 and at most 10000.
     #[arg(long, default_value_t = 200.0)]
     length: f64,
     /// Road seed (iso8608).
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Run length (s) for flat and obstacles.
+    /// Run length (s) for flat and obstacles, above 0 and at most 3600. Any
+    /// run is limited to 3.6e7 physics steps: 3600 s at the default 1e-4 s
+    /// integration step, less at a finer one.
     #[arg(long, default_value_t = 10.0)]
     duration: f64,
     /// Time-stepping scheme; the parameters' default if omitted.
@@ -55,7 +74,7 @@ pub struct ScenarioArgs {
 
 impl ScenarioArgs {
     /// The scenario asked for.
-    pub fn spec(&self) -> ScenarioSpec {
+    fn spec(&self) -> ScenarioSpec {
         match self.scenario {
             ScenarioKind::Obstacles => ScenarioSpec::Obstacles {
                 speed_kmh: self.speed_kmh.unwrap_or(30.0),
@@ -75,15 +94,51 @@ impl ScenarioArgs {
         }
     }
 
-    /// The vehicle parameters, with the integrator override applied.
-    pub fn params(&self) -> anyhow::Result<VehicleParams> {
-        let mut params = super::load_params(self.params.as_deref())?;
-        if let Some(i) = self.integrator {
-            params.integration.scheme = match i {
-                Integrator::Rk4 => Scheme::Rk4,
-                Integrator::Symplectic => Scheme::Symplectic,
-            };
+    /// The scenario's flags and their values, for messages.
+    pub fn describe(&self) -> String {
+        match self.spec() {
+            ScenarioSpec::Obstacles {
+                speed_kmh,
+                duration,
+            } => format!("--scenario obstacles --speed-kmh {speed_kmh} --duration {duration}"),
+            ScenarioSpec::Flat {
+                speed_kmh,
+                duration,
+            } => format!("--scenario flat --speed-kmh {speed_kmh} --duration {duration}"),
+            ScenarioSpec::Iso8608 {
+                class,
+                speed_kmh,
+                length,
+                ..
+            } => format!(
+                "--scenario iso8608 --class {class} --speed-kmh {speed_kmh} --length {length}"
+            ),
         }
-        Ok(params)
+    }
+
+    /// Checks every value: the vehicle parameters (with the integrator
+    /// override) and the built scenario.
+    pub fn checked(&self) -> anyhow::Result<(VehicleParams, Scenario)> {
+        super::check_run_lengths(self.length, self.duration)?;
+        let params = super::load_params(self.params.as_deref(), self.integrator)?;
+        let scenario = self.spec().build().input_context(|| self.describe())?;
+        Ok((params, scenario))
+    }
+
+    /// Places the settled vehicle at the start of `scenario`. A chain that
+    /// does not fit the wheels is the parameter file's fault; a vehicle that
+    /// does not settle is a failure of the model.
+    pub fn start(&self, params: VehicleParams, scenario: Scenario) -> anyhow::Result<Run> {
+        let vehicle = Arc::new(Vehicle::new(params).context("invalid parameters")?);
+        match Run::start(vehicle, scenario) {
+            Ok(run) => Ok(run),
+            Err(
+                e @ RunError::Settle(SettleError::ChainLength { .. } | SettleError::Envelope(_)),
+            ) => Err(e).input_context(|| match &self.params {
+                Some(path) => format!("--params {}", path.display()),
+                None => "the reference vehicle".into(),
+            }),
+            Err(e) => Err(e).context("cannot start the run"),
+        }
     }
 }

@@ -4,9 +4,11 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{Context, bail};
+use anyhow::Context;
 use baselines::bench::Settings;
 use baselines::tune::{self, TuneSettings};
+
+use super::bad;
 
 #[derive(clap::Args)]
 pub struct Args {
@@ -16,38 +18,42 @@ pub struct Args {
     /// Write the gains and the search record here (TOML).
     #[arg(long)]
     out: PathBuf,
-    /// Candidates per generation.
+    /// Candidates per generation, 4 … 1000.
     #[arg(long, default_value_t = 16)]
     population: usize,
-    /// Generations.
+    /// Generations, 1 … 1000.
     #[arg(long, default_value_t = 10)]
     generations: usize,
-    /// Rough-section length of the class-D road (m).
+    /// Rough-section length of the class-D road (m), above 0 and at most
+    /// 10000.
     #[arg(long, default_value_t = 60.0)]
     length: f64,
-    /// Length of the obstacle run (s).
+    /// Length of the obstacle run (s), above 0 and at most 3600.
     #[arg(long, default_value_t = 10.0)]
     duration: f64,
-    /// Worker threads (0: one per core).
+    /// Worker threads: 0 (one per core) … the number of cores.
     #[arg(long, default_value_t = 0)]
     threads: usize,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     if args.population < 4 || args.population > 1000 {
-        bail!("--population {}: must be 4 … 1000", args.population);
+        return Err(bad(format!(
+            "--population {}: must be 4 … 1000",
+            args.population
+        )));
     }
     if args.generations == 0 || args.generations > 1000 {
-        bail!("--generations {}: must be 1 … 1000", args.generations);
+        return Err(bad(format!(
+            "--generations {}: must be 1 … 1000",
+            args.generations
+        )));
     }
-    super::bench::check_run_lengths(args.length, args.duration)?;
+    super::check_run_lengths(args.length, args.duration)?;
+    super::check_threads(args.threads)?;
     // Check the file can be written without wiping what is there (it may
     // be the committed record) before a search of minutes.
-    std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(&args.out)
-        .with_context(|| format!("cannot write --out {}", args.out.display()))?;
+    super::check_writable("--out", &args.out)?;
     let settings = TuneSettings {
         population: args.population,
         generations: args.generations,

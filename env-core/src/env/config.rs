@@ -88,7 +88,7 @@ pub struct TrainMix {
     pub speed_kmh: [f64; 2],
     /// Length of the rough section (m).
     pub length: f64,
-    /// Most bumps per road.
+    /// Most bumps per road, at most [`MAX_BUMPS`].
     pub max_bumps: usize,
     /// Bump-height range (m).
     pub bump_height: [f64; 2],
@@ -238,6 +238,10 @@ impl Default for Randomisation {
 
 /// Longest bump of the training mix (m).
 pub const MAX_BUMP_BASE: f64 = 5.0;
+
+/// Most bumps per road of the training mix: every reset adds each bump to
+/// every point of the road's table, so the work grows with their number.
+pub const MAX_BUMPS: usize = 100;
 
 /// Most track-wear slack the randomisation may draw (m).
 pub const MAX_SLACK: f64 = 0.03;
@@ -472,6 +476,15 @@ impl EnvConfig {
                         mix.length,
                         format!(
                             "at least 20 m, so bumps up to {MAX_BUMP_BASE} m long fit 5 m clear of the ends"
+                        ),
+                    ));
+                }
+                if mix.max_bumps > MAX_BUMPS {
+                    return Err(error::out_of_range(
+                        "scenario.max_bumps",
+                        mix.max_bumps as f64,
+                        format!(
+                            "at most {MAX_BUMPS}: each reset adds every bump to every road point"
                         ),
                     ));
                 }

@@ -285,13 +285,19 @@ pub enum Scheme {
 pub struct IntegrationParams {
     /// Scheme.
     pub scheme: Scheme,
-    /// Fixed step (s). Paper: 1e-4.
+    /// Fixed step (s). Paper: 1e-4. At least [`MIN_STEP`]: a simulated
+    /// second costs 1 / step force evaluations (RK4: four times that).
     pub step: f64,
     /// Steps between refreshes of the contact-candidate lists. The lists
     /// carry 0.15 m of margin: at 80 km/h a shoe moves 8.8 cm relative to a
     /// wheel in the default 40 steps of 1e-4 s.
     pub candidate_refresh: usize,
 }
+
+/// The finest integration step accepted (s), 100× finer than the 1e-4 s
+/// default: a simulated second costs 1 / step force evaluations, so a step
+/// typed with the wrong exponent (1e-12) would run for days.
+pub const MIN_STEP: f64 = 1e-6;
 
 impl Default for IntegrationParams {
     fn default() -> Self {
@@ -434,6 +440,17 @@ impl DriveParams {
 impl IntegrationParams {
     pub fn validate(&self) -> Result<(), ParamError> {
         error::positive("integration.step", self.step)?;
+        if self.step < MIN_STEP {
+            return Err(error::out_of_range(
+                "integration.step",
+                self.step,
+                format!(
+                    "below {MIN_STEP:e} s (100× finer than the 1e-4 s default): a simulated second \
+                     costs 1 / step force evaluations, {:.0e} at this step",
+                    1.0 / self.step
+                ),
+            ));
+        }
         // Measured on this model with the defaults: above these steps the
         // loaded shoes' rocking on the regularised ground friction is no
         // longer resolved and the vehicle does not settle.
