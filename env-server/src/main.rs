@@ -20,7 +20,7 @@ const MAX_SPIN_US: u64 = 1_000_000;
 
 /// Hosts batches of tensiongym environments over shared memory.
 #[derive(Parser)]
-#[command(version, about)]
+#[command(version, about, allow_negative_numbers = true)]
 struct Args {
     /// Service-name prefix, so several servers can run side by side: 1 … 64
     /// characters of A–Z, a–z, 0–9, '.', '_' and '-'.
@@ -37,9 +37,8 @@ struct Args {
           value_parser = clap::value_parser!(u64).range(1..=MAX_CLIENTS as u64))]
     max_clients: u64,
     /// Physics threads over all batches (default: the number of cores):
-    /// 1 … 1024. A batch asks for some (0: all that are free) and is
-    /// refused when fewer are free; above the cores, batches that step at
-    /// the same time share them.
+    /// 1 … 1024. A batch that asks for more than are free is refused; one
+    /// that asks for 0 takes all that are free, and one when none is.
     #[arg(long,
           value_parser = clap::value_parser!(u64).range(1..=env_core::batch::MAX_THREADS as u64))]
     max_threads: Option<u64>,

@@ -313,8 +313,10 @@ impl Hub {
         ))
     }
 
-    /// The physics threads a batch asking for `requested` (0: all that are
-    /// free) gets, within what other batches leave free.
+    /// The physics threads a batch asking for `requested` gets: that many
+    /// if other batches leave them free, else a refusal; for 0, all that
+    /// are free, and one when none is (so that clients that do not say how
+    /// many they want can share a server: bounded by the batch limits).
     fn threads_for(&self, requested: usize) -> Result<usize, String> {
         let max = self.settings.limits.max_threads;
         let used: usize = self
@@ -325,13 +327,14 @@ impl Hub {
             .map(|h| h.threads)
             .sum();
         let free = max.saturating_sub(used);
-        if free == 0 || requested > free {
-            return Err(format!(
-                "create: threads = {requested}, but {free} of the server's {max} physics threads \
+        match requested {
+            0 => Ok(free.max(1)),
+            n if n <= free => Ok(n),
+            n => Err(format!(
+                "create: threads = {n}, but {free} of the server's {max} physics threads \
                  (--max-threads) are free; other batches hold the rest"
-            ));
+            )),
         }
-        Ok(if requested == 0 { free } else { requested })
     }
 
     /// The node of control client `origin`.

@@ -38,8 +38,8 @@ pub struct Limits {
     /// a batch may have at most this many.
     pub max_envs: usize,
     /// Physics threads over all batches (`--max-threads`, default: the
-    /// cores). A batch asks for `threads` (0: all that are free) and is
-    /// refused when fewer are free.
+    /// cores). A batch asks for `threads` and is refused when fewer are
+    /// free; `threads = 0` takes all that are free, and one when none is.
     pub max_threads: usize,
 }
 
