@@ -9,9 +9,12 @@
 use std::f64::consts::TAU;
 use std::fmt;
 use std::str::FromStr;
+use std::sync::Arc;
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rustfft::num_complex::Complex;
+use rustfft::{Fft, FftPlannerScalar};
 use serde::{Deserialize, Serialize};
 
 use crate::Side;
@@ -207,10 +210,59 @@ pub const MAX_POINTS: f64 = 2e7;
 /// ISO 8608 reference spatial frequency n0 (cycle/m).
 pub const ISO_N0: f64 = 0.1;
 
-/// A random road of an ISO 8608 class, by harmonic superposition:
-/// h(x) = Σ A_i cos(2π n_i x + φ_i), A_i = sqrt(2 Gd(n_i) Δn), with n_i the
-/// midpoints of `bands` equal bands over `[n_min, n_max]`, φ_i uniform on
-/// [0, 2π), and Gd(n) = Gd(n0) (n / n0)^−2.
+/// The most points M the FFT of an ISO 8608 road may have (see [`Iso8608`]):
+/// 2^25 ≈ 3.4e7, above [`MAX_POINTS`], so that every road the length and
+/// point limits allow can be built with the default `bands` (M ≈ length/dx).
+/// The FFT holds 16 bytes a point, and rustfft's plan and scratch about as
+/// much again each (more for a length with a large prime factor, which
+/// rustfft transforms by Rader's or Bluestein's algorithm): 1.1 GB measured
+/// at M = 2e7 (100 km at 0.005 m), 1.7 GB at M ≈ 3e7.
+pub const MAX_FFT_POINTS: usize = 1 << 25;
+
+/// A random road of an ISO 8608 class, by harmonic superposition.
+///
+/// ISO 8608 (*Mechanical vibration — Road surface profiles — Reporting of
+/// measured data*) gives each class a displacement PSD Gd(n) = Gd(n0)
+/// (n / n0)^−2, n0 = 0.1 cycle/m. The profile is a sum of harmonics with
+/// random phases (the spectral representation of a Gaussian process,
+/// Shinozuka & Jan, J. Sound Vib. 25, 1972; evaluated by FFT as in Shinozuka
+/// & Deodatis, Appl. Mech. Rev. 44, 1991):
+///
+/// h(x) = Σ_{i < bands} A_i cos(2π n_i x + φ_i), A_i = sqrt(2 Gd(n_i) Δn),
+/// n_i = n_min + (i + ½) Δn,
+///
+/// the midpoints of `bands` equal bands of width Δn starting at n_min, with
+/// φ_i uniform on [0, 2π): one draw per harmonic, in order, from a ChaCha8
+/// generator seeded with the seed, all of the left side's before all of the
+/// independent side's (see `correlation`).
+///
+/// Δn is dn = (n_max − n_min)/bands adjusted so that on the table's grid
+/// x_j = j dx the sum is a discrete Fourier transform: Δn = q / (M dx) for
+/// integers q ≥ 1 and M, so that
+///
+/// h_j = Re( e^{2πi (n_min + Δn/2) j dx} · X_{j mod M} ),
+/// X_k = Σ_i A_i e^{iφ_i} e^{2πi (i q) k / M},
+///
+/// one unnormalised inverse FFT of length M (the coefficients zero-padded
+/// from `bands` to M; rustfft's scalar planner, any M) and one phasor per
+/// point: O(points + M log M) work instead of O(points · bands). X is
+/// periodic in k with period M, so j mod M is exact where the table has more
+/// than M points. The phasor's phase (n_min + Δn/2) j dx is reduced modulo 1
+/// in double-double arithmetic, so it is exact to rounding at any j.
+///
+/// M = round(q / (dn dx)) with q = max(1, ⌊dn dx · points⌋), points the rough
+/// section's table points: with the default `bands`, q = 1, so M =
+/// round(1 / (dn dx)) ≥ length/dx − ½ and the profile, like a sum at
+/// spacing dn, does not repeat within its length; only a few explicit
+/// `bands` on a long table take q > 1, which keeps M near points. Either way
+/// Δn differs from dn by at most 1/(2M) relative (1.2e-5 for the default
+/// 200 m road at dx = 0.02 m, M = 17737; nothing but rounding at whole
+/// kilometres, where 1/(dn dx) is an integer). n_max is honoured to within
+/// that: the top band edge is n_min + bands · Δn = n_max + bands (Δn − dn).
+/// [`Iso8608::band_width`] gives Δn. M may not exceed [`MAX_FFT_POINTS`]
+/// (an error names `iso8608.bands`). The FFT is single-threaded, and its plan
+/// depends only on M and not on the processor's features, so a seed gives
+/// the same road bit for bit wherever the same build runs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Iso8608 {
@@ -220,14 +272,17 @@ pub struct Iso8608 {
     pub length: f64,
     /// Table spacing (m).
     pub dx: f64,
-    /// Lowest spatial frequency (cycle/m).
+    /// Lowest spatial frequency (cycle/m): the bottom edge of the lowest band.
     pub n_min: f64,
-    /// Highest spatial frequency (cycle/m); must stay below the table's
-    /// Nyquist frequency 1 / (2 dx).
+    /// Highest spatial frequency (cycle/m): the top edge of the highest band,
+    /// to within `bands` · |Δn − dn| (see [`Iso8608`]); must stay below the
+    /// table's Nyquist frequency 1 / (2 dx).
     pub n_max: f64,
-    /// Number of harmonics; `None` picks max(1000, ⌈length · (n_max − n_min)⌉),
-    /// so that the harmonics are at most 1/length apart and the profile does
-    /// not repeat within its length.
+    /// Number of harmonics, one per band of width Δn ≈ (n_max − n_min)/bands
+    /// (see [`Iso8608`]); `None` picks max(1000, ⌈length · (n_max − n_min)⌉),
+    /// so that the harmonics are at most about 1/length apart and the profile
+    /// does not repeat within its length. The FFT's length M grows as
+    /// bands / ((n_max − n_min) dx) and is limited to [`MAX_FFT_POINTS`].
     pub bands: Option<usize>,
     /// Correlation of the right track's profile with the left's, in [0, 1]:
     /// h_right = ρ h_left + sqrt(1 − ρ²) h_independent. 0 (default) makes them
@@ -312,6 +367,20 @@ impl Iso8608 {
                 "need at least one band",
             ));
         }
+        let (m, _) = self.fft_grid();
+        if m > MAX_FFT_POINTS as f64 {
+            return Err(error::out_of_range(
+                "iso8608.bands",
+                self.harmonics() as f64,
+                format!(
+                    "harmonics (n_max − n_min)/bands = {:e} cycle/m apart at dx = {} m \
+                     need an FFT of {m:.4e} points, over the limit of {MAX_FFT_POINTS}: \
+                     use fewer bands, a wider n_min..n_max or a coarser dx",
+                    (self.n_max - self.n_min) / self.harmonics() as f64,
+                    self.dx
+                ),
+            ));
+        }
         error::non_negative("iso8608.lead_in", self.lead_in)?;
         error::non_negative("iso8608.fade_in", self.fade_in)?;
         if self.fade_in > self.length {
@@ -337,6 +406,28 @@ impl Iso8608 {
         self.bands.unwrap_or_else(|| {
             ((self.length * (self.n_max - self.n_min)).ceil() as usize).max(1000)
         })
+    }
+
+    /// The rough section's table points, at x = j dx for j < points.
+    fn rough_points(&self) -> usize {
+        (self.length / self.dx).floor() as usize + 1
+    }
+
+    /// The FFT's grid (M, q), with Δn = q / (M dx) (see [`Iso8608`]), as
+    /// floats: M may be past any limit before [`Iso8608::validate`] has
+    /// checked it.
+    fn fft_grid(&self) -> (f64, f64) {
+        // dn dx, the harmonics' step in cycles per table point.
+        let step = (self.n_max - self.n_min) / self.harmonics() as f64 * self.dx;
+        let q = (step * self.rough_points() as f64).floor().max(1.0);
+        ((q / step).round().max(1.0), q)
+    }
+
+    /// Δn, the band width and the spacing of the harmonics used (cycle/m):
+    /// (n_max − n_min)/bands adjusted to the FFT's grid (see [`Iso8608`]).
+    pub fn band_width(&self) -> f64 {
+        let (m, q) = self.fft_grid();
+        q / (m * self.dx)
     }
 
     /// Gd(n), the class's displacement PSD (m³ = m² per cycle/m).
@@ -369,22 +460,25 @@ impl Iso8608 {
     /// Builds the road; the same seed gives the same road.
     pub fn build(&self, seed: u64) -> Result<Road, ParamError> {
         self.validate()?;
+        let points = self.rough_points();
+        let (m, q) = self.fft_grid();
+        let (m, q) = (m as usize, q as usize);
+        let dn = self.band_width();
+        let amplitudes: Vec<f64> = (0..self.harmonics())
+            .map(|i| {
+                let n = self.n_min + (i as f64 + 0.5) * dn;
+                (2.0 * self.psd(n) * dn).sqrt()
+            })
+            .collect();
+        let synthesis = Synthesis::new(m, self.dx, self.n_min + 0.5 * dn, points);
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let bands = self.harmonics();
-        let dn = (self.n_max - self.n_min) / bands as f64;
-        let points = (self.length / self.dx).floor() as usize + 1;
         let mut draw_side = || {
-            let harmonics: Vec<Harmonic> = (0..bands)
-                .map(|i| {
-                    let n = self.n_min + (i as f64 + 0.5) * dn;
-                    Harmonic {
-                        amplitude: (2.0 * self.psd(n) * dn).sqrt(),
-                        omega: TAU * n,
-                        phase: TAU * rng.random::<f64>(),
-                    }
-                })
-                .collect();
-            superpose(&harmonics, self.dx, points)
+            let mut spectrum = vec![Complex::new(0.0, 0.0); m];
+            for (i, a) in amplitudes.iter().enumerate() {
+                let (sin, cos) = (TAU * rng.random::<f64>()).sin_cos();
+                spectrum[(i * q) % m] += Complex::new(a * cos, a * sin);
+            }
+            synthesis.heights(spectrum)
         };
         let sides = [draw_side(), draw_side()];
         let [left, independent] = sides;
@@ -405,55 +499,65 @@ impl Iso8608 {
     }
 }
 
-/// One term A cos(ω x + φ) of a harmonic superposition.
-struct Harmonic {
-    /// A (m).
-    amplitude: f64,
-    /// ω = 2π n (rad/m).
-    omega: f64,
-    /// φ (rad).
-    phase: f64,
+/// Re(e^{2πi f0 j dx} X_{j mod M}) for j < `points`, where X is the
+/// unnormalised inverse DFT of length M of a spectrum c: the heights
+/// Σ_k |c_k| cos(2π (f0 + k/(M dx)) j dx + arg c_k).
+struct Synthesis {
+    fft: Arc<dyn Fft<f64>>,
+    points: usize,
+    /// e^{2πi f0 dx k} for k < `BLOCK`.
+    fine: Vec<Complex<f64>>,
+    /// e^{2πi f0 dx b BLOCK} for each block b of the table.
+    coarse: Vec<Complex<f64>>,
 }
 
-/// Σ A cos(ω x + φ) at x = j·dx for j < `points`.
-///
-/// Each term is a phasor rotated by ω·dx per point rather than a cos call,
-/// re-anchored exactly every `BLOCK` points so rounding cannot build up. The
-/// terms are summed in `LANES` interleaved partial sums, in a fixed order, so
-/// the loop vectorises and the result is still reproducible bit for bit.
-fn superpose(harmonics: &[Harmonic], dx: f64, points: usize) -> Vec<f64> {
+impl Synthesis {
+    /// The points a coarse phasor covers.
     const BLOCK: usize = 1024;
-    const LANES: usize = 8;
-    let padded = harmonics.len().div_ceil(LANES) * LANES;
-    let mut step_cos = vec![1.0; padded];
-    let mut step_sin = vec![0.0; padded];
-    for (i, h) in harmonics.iter().enumerate() {
-        (step_sin[i], step_cos[i]) = (h.omega * dx).sin_cos();
-    }
-    let (mut re, mut im) = (vec![0.0; padded], vec![0.0; padded]);
-    let mut heights = vec![0.0; points];
-    for (block, chunk) in heights.chunks_mut(BLOCK).enumerate() {
-        let x0 = (block * BLOCK) as f64 * dx;
-        for (i, h) in harmonics.iter().enumerate() {
-            let (s, c) = (h.omega * x0 + h.phase).sin_cos();
-            (re[i], im[i]) = (h.amplitude * c, h.amplitude * s);
-        }
-        for out in chunk {
-            let mut acc = [0.0; LANES];
-            for lane in re.chunks_exact(LANES) {
-                for (a, r) in acc.iter_mut().zip(lane) {
-                    *a += r;
-                }
-            }
-            *out = acc.iter().sum();
-            for i in 0..padded {
-                let (r, m) = (re[i], im[i]);
-                re[i] = r * step_cos[i] - m * step_sin[i];
-                im[i] = m * step_cos[i] + r * step_sin[i];
-            }
+
+    fn new(m: usize, dx: f64, f0: f64, points: usize) -> Self {
+        // f0 dx as a double-double, so that the phase of point j is
+        // f0 dx j mod 1 to rounding for any j.
+        let hi = f0 * dx;
+        let lo = f0.mul_add(dx, -hi);
+        let phasor = |j: usize| {
+            let (sin, cos) = (TAU * cycles(hi, lo, j)).sin_cos();
+            Complex::new(cos, sin)
+        };
+        Self {
+            fft: FftPlannerScalar::new().plan_fft_inverse(m),
+            points,
+            fine: (0..Self::BLOCK.min(points)).map(phasor).collect(),
+            coarse: (0..points.div_ceil(Self::BLOCK))
+                .map(|b| phasor(b * Self::BLOCK))
+                .collect(),
         }
     }
-    heights
+
+    /// The heights from `spectrum` (M coefficients), which it transforms in
+    /// place.
+    fn heights(&self, mut spectrum: Vec<Complex<f64>>) -> Vec<f64> {
+        let mut scratch = vec![Complex::new(0.0, 0.0); self.fft.get_inplace_scratch_len()];
+        self.fft.process_with_scratch(&mut spectrum, &mut scratch);
+        drop(scratch);
+        self.coarse
+            .iter()
+            .flat_map(|coarse| self.fine.iter().map(move |fine| coarse * fine))
+            .zip(spectrum.iter().cycle())
+            .take(self.points)
+            .map(|(w, x)| w.re * x.re - w.im * x.im)
+            .collect()
+    }
+}
+
+/// (hi + lo) j mod 1, in [0, 1]: hi j is split exactly into its rounded value
+/// and error, so the result is exact to the rounding of its last steps.
+fn cycles(hi: f64, lo: f64, j: usize) -> f64 {
+    let j = j as f64;
+    let p = hi * j;
+    let error = hi.mul_add(j, -p);
+    let t = (p - p.floor()) + (error + lo * j);
+    t - t.floor()
 }
 
 /// The paper's obstacle course (section 4.1), the same under both tracks: a

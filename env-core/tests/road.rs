@@ -1,8 +1,10 @@
 //! Road profiles: the ISO 8608 generator against the standard's PSD and
 //! variance, seeding, side correlation, and the obstacle course's shape.
 
-use env_core::road::{self, Iso8608, ObstacleCourse, RoadClass};
-use std::f64::consts::PI;
+use env_core::road::{self, Iso8608, MAX_FFT_POINTS, ObstacleCourse, RoadClass};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::f64::consts::{PI, TAU};
 
 fn class_d(length: f64, dx: f64) -> Iso8608 {
     Iso8608 {
@@ -46,6 +48,161 @@ fn welch(h: &[f64], dx: f64, m: usize, k_lo: usize, k_hi: usize) -> Vec<(f64, f6
         .zip(psd)
         .map(|(k, p)| (k as f64 / (m as f64 * dx), p / starts.len() as f64))
         .collect()
+}
+
+/// The road `spec` and `seed` should give, written out plainly: the direct
+/// sum h(x_j) = Σ A_i cos(2π n_i x_j + φ_i) at x_j = j dx over the rough
+/// section's `points` (or only at `at`), n_i = n_min + (i + ½) Δn, A_i =
+/// sqrt(2 Gd(n_i) Δn), the phases drawn from ChaCha8 seeded with `seed`,
+/// one per harmonic, the left side's first; then the correlation, lead-in and
+/// fade-in. Returns (j, left, right) per point of the rough section.
+fn direct_sum(spec: &Iso8608, dn: f64, seed: u64, at: &[usize]) -> Vec<(usize, f64, f64)> {
+    let bands = spec.harmonics();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut phases = || {
+        (0..bands)
+            .map(|_| TAU * rng.random::<f64>())
+            .collect::<Vec<_>>()
+    };
+    let (left, independent) = (phases(), phases());
+    let harmonic = |i: usize| {
+        let n = spec.n_min + (i as f64 + 0.5) * dn;
+        ((2.0 * spec.psd(n) * dn).sqrt(), n)
+    };
+    let height = |phases: &[f64], x: f64| -> f64 {
+        (0..bands)
+            .map(|i| {
+                let (a, n) = harmonic(i);
+                a * (TAU * n * x + phases[i]).cos()
+            })
+            .sum()
+    };
+    let rho = spec.correlation;
+    at.iter()
+        .map(|&j| {
+            let x = j as f64 * spec.dx;
+            let fade = if x < spec.fade_in {
+                0.5 * (1.0 - (PI * x / spec.fade_in).cos())
+            } else {
+                1.0
+            };
+            let l = height(&left, x);
+            let r = rho * l + (1.0 - rho * rho).sqrt() * height(&independent, x);
+            (j, fade * l, fade * r)
+        })
+        .collect()
+}
+
+/// Asserts that `spec.build(seed)` is the direct sum with band width `dn` at
+/// the rough section's points `at` (all when empty) to within `tol` (m).
+fn assert_direct_sum(spec: &Iso8608, dn: f64, seed: u64, at: &[usize], tol: f64) {
+    let road = spec.build(seed).unwrap();
+    let lead = (spec.lead_in / spec.dx).round() as usize;
+    let points = (spec.length / spec.dx).floor() as usize + 1;
+    assert_eq!(road.left.heights().len(), lead + points);
+    assert!(road.left.heights()[..lead].iter().all(|h| *h == 0.0));
+    assert!(road.right.heights()[..lead].iter().all(|h| *h == 0.0));
+    let all: Vec<usize> = (0..points).collect();
+    let at = if at.is_empty() { &all[..] } else { at };
+    let mut worst = 0.0f64;
+    for (j, l, r) in direct_sum(spec, dn, seed, at) {
+        worst = worst
+            .max((road.left.heights()[lead + j] - l).abs())
+            .max((road.right.heights()[lead + j] - r).abs());
+    }
+    assert!(
+        worst < tol,
+        "{} m, seed {seed}: FFT and direct sum differ by {worst:e} m",
+        spec.length
+    );
+}
+
+#[test]
+fn fft_profile_is_the_direct_harmonic_sum() {
+    for length in [20.0, 50.0] {
+        let plain = class_d(length, 0.02);
+        let shaped = Iso8608 {
+            correlation: 0.6,
+            lead_in: 3.0,
+            fade_in: 4.0,
+            ..plain.clone()
+        };
+        for spec in [plain, shaped] {
+            // Δn = 1/(M dx), M = round(1/(dn dx)) with dn = (n_max −
+            // n_min)/bands: here 1000 bands, M = 17737 > points.
+            let bands = spec.harmonics();
+            assert_eq!(bands, 1000);
+            let dn = (spec.n_max - spec.n_min) / bands as f64;
+            let m = (1.0 / (dn * spec.dx)).round();
+            assert_eq!(m, 17737.0);
+            let band_width = 1.0 / (m * spec.dx);
+            assert_eq!(spec.band_width(), band_width);
+            assert!((band_width / dn - 1.0).abs() < 0.5 / m);
+            for seed in [1, 2, 17] {
+                assert_direct_sum(&spec, band_width, seed, &[], 1e-12);
+            }
+        }
+    }
+}
+
+#[test]
+fn fft_profile_is_the_direct_sum_where_the_table_outgrows_the_fft() {
+    // 1 km: 2819 bands, 1/(dn dx) = 50000 = M, one point fewer than the
+    // table's 50001; the last point takes the FFT's period. Δn is dn to
+    // rounding. Checked at the ends and at a stride through the middle.
+    let spec = class_d(1000.0, 0.02);
+    assert_eq!(spec.harmonics(), 2819);
+    let dn = (spec.n_max - spec.n_min) / 2819.0;
+    assert!((spec.band_width() / dn - 1.0).abs() < 1e-15);
+    let at: Vec<usize> = (0..20)
+        .chain((20..49_980).step_by(997))
+        .chain(49_980..50_001)
+        .collect();
+    assert_direct_sum(&spec, spec.band_width(), 4, &at, 1e-12);
+    // A few explicit bands on a long table: q = ⌊dn dx · points⌋ = 20
+    // harmonics' steps per FFT period of M = 993 < 1001 points, and Δn
+    // within 1/(2M) of dn, so the top band edge is n_max within
+    // bands · dn / (2M).
+    let few = Iso8608 {
+        bands: Some(7),
+        ..class_d(50.0, 0.05)
+    };
+    let dn = (few.n_max - few.n_min) / 7.0;
+    let band_width = few.band_width();
+    let m = 20.0 / (band_width * few.dx);
+    assert!((m - 993.0).abs() < 1e-9, "M = {m}");
+    assert!((band_width / dn - 1.0).abs() < 0.5 / 993.0);
+    assert!((few.n_min + 7.0 * band_width - few.n_max).abs() < 7.0 * dn * 0.5 / 993.0);
+    for seed in [1, 2] {
+        assert_direct_sum(&few, band_width, seed, &[], 1e-12);
+    }
+    // Many explicit bands, more than the table has points: M grows with them.
+    let many = Iso8608 {
+        bands: Some(20_000),
+        correlation: 0.3,
+        ..class_d(20.0, 0.02)
+    };
+    let dn = (many.n_max - many.n_min) / 20_000.0;
+    let m = (1.0 / (dn * many.dx)).round();
+    assert_eq!(many.band_width(), 1.0 / (m * many.dx));
+    assert_direct_sum(&many, many.band_width(), 3, &[], 1e-12);
+}
+
+#[test]
+fn an_fft_past_the_limit_is_refused() {
+    // 1e7 bands over 2.819 cycle/m at 0.02 m would need M ≈ 1.8e8 points.
+    let spec = Iso8608 {
+        bands: Some(10_000_000),
+        ..class_d(200.0, 0.02)
+    };
+    let msg = spec.build(0).unwrap_err().to_string();
+    assert!(msg.starts_with("iso8608.bands = 10000000"), "{msg}");
+    assert!(msg.contains(&MAX_FFT_POINTS.to_string()), "{msg}");
+    // The default bands stay within it at the longest, finest table the
+    // point limit allows: 100 km at 0.005 m.
+    let longest = class_d(100_000.0, 0.005);
+    assert!(longest.validate().is_ok());
+    assert!(100_000.0 / 0.005 < MAX_FFT_POINTS as f64);
 }
 
 #[test]
