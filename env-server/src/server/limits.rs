@@ -12,10 +12,10 @@ pub const MAX_BODY_BYTES: usize = 1 << 20;
 /// Most pixels on either side of a rendered image.
 pub const MAX_RENDER_SIDE: u32 = 2048;
 
-/// Most pixels of a rendered image (width × height): 4 Mpx, a 12 MiB reply.
-/// Every control reply chunk grows to the largest reply sent, so this also
-/// bounds the control service's shared memory.
-pub const MAX_RENDER_PIXELS: u64 = 1 << 22;
+/// Most pixels of a rendered image (width × height): 2 Mpx (1920 × 1080
+/// fits), a 6 MiB reply. Every control reply chunk grows to the largest
+/// reply sent, so this also bounds the control service's shared memory.
+pub const MAX_RENDER_PIXELS: u64 = 1 << 21;
 
 /// Most batches one client may hold at once.
 pub const MAX_BATCHES_PER_CLIENT: usize = 16;

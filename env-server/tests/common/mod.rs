@@ -36,9 +36,15 @@ impl Server {
 
     pub fn start_with(name: &str, args: &[&str]) -> Self {
         let log = std::fs::File::create(log_path(name)).unwrap();
+        let threads: &[&str] = if args.contains(&"--max-threads") {
+            &[]
+        } else {
+            &["--max-threads", "8"]
+        };
         Self(
             Process::new(env!("CARGO_BIN_EXE_tensiongym-server"))
-                .args(["--name", name, "--max-threads", "8"])
+                .args(["--name", name])
+                .args(threads)
                 .args(args)
                 .stderr(Stdio::from(log))
                 .spawn()
@@ -107,7 +113,10 @@ pub fn call(c: &Connection, command: u32, batch: u64, body: Value) -> (u32, u64,
 pub fn refusal<T: std::fmt::Debug>(result: Result<T, ClientError>) -> String {
     match result {
         Err(ClientError::Refused(message)) => message,
-        other => panic!("expected a refusal, got {other:?}"),
+        other => {
+            let text = format!("{other:?}");
+            panic!("expected a refusal, got {}", &text[..text.len().min(300)])
+        }
     }
 }
 
@@ -151,4 +160,115 @@ pub fn create(c: &Connection, num_envs: usize) -> Value {
 /// The id in a batch description.
 pub fn id(description: &Value) -> u64 {
     description["batch"].as_u64().expect("a batch id")
+}
+
+/// An iceoryx2 config of a test's own: a root folder in a fresh temp dir
+/// and a file prefix of its own (`tgrm<pid>_<tag>_`), so that the test can
+/// list every file its server and clients leave. Removes the folder and
+/// the prefix's `/dev/shm` files when dropped.
+pub struct Sandbox {
+    pub dir: std::path::PathBuf,
+    pub root: std::path::PathBuf,
+    pub prefix: String,
+    pub config: std::path::PathBuf,
+}
+
+impl Sandbox {
+    pub fn new(tag: &str) -> Self {
+        let dir = std::env::temp_dir().join(format!("tgrm-{}-{tag}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let root = dir.join("iox2");
+        let prefix = format!("tgrm{}_{tag}_", std::process::id());
+        let config = dir.join("iceoryx2.toml");
+        std::fs::write(
+            &config,
+            format!(
+                "[global]\nroot-path = \"{}/\"\nprefix = \"{prefix}\"\n",
+                root.display()
+            ),
+        )
+        .unwrap();
+        Self {
+            dir,
+            root,
+            prefix,
+            config,
+        }
+    }
+
+    /// Server `name` under this config.
+    pub fn server(&self, name: &str) -> Server {
+        Server::start_with(
+            name,
+            &[
+                "--iceoryx2-config",
+                self.config.to_str().expect("UTF-8 path"),
+            ],
+        )
+    }
+
+    /// A connection to server `name` under this config.
+    pub fn connect(&self, name: &str) -> Connection {
+        let config = env_server::ipc_config::load(Some(&self.config)).unwrap();
+        Connection::open_with(name, Duration::from_secs(20), &config)
+            .unwrap_or_else(|e| panic!("{e}; server log:\n{}", server_log(name)))
+    }
+
+    /// Every file and folder under the root (`nodes/…`, `services/…`, …)
+    /// and every `/dev/shm` file with the prefix (`shm/…`), sorted.
+    pub fn listing(&self) -> std::collections::BTreeSet<String> {
+        fn walk(
+            dir: &std::path::Path,
+            base: &std::path::Path,
+            out: &mut std::collections::BTreeSet<String>,
+        ) {
+            let Ok(entries) = std::fs::read_dir(dir) else {
+                return;
+            };
+            for entry in entries.flatten() {
+                let path = entry.path();
+                let relative = path.strip_prefix(base).unwrap().display().to_string();
+                let is_dir = entry.file_type().is_ok_and(|t| t.is_dir());
+                if is_dir {
+                    out.insert(format!("{relative}/"));
+                    walk(&path, base, out);
+                } else {
+                    out.insert(relative);
+                }
+            }
+        }
+        let mut out = std::collections::BTreeSet::new();
+        walk(&self.root, &self.root, &mut out);
+        for entry in std::fs::read_dir("/dev/shm")
+            .into_iter()
+            .flatten()
+            .flatten()
+        {
+            let name = entry.file_name().to_string_lossy().into_owned();
+            if name.starts_with(&self.prefix) {
+                out.insert(format!("shm/{name}"));
+            }
+        }
+        out
+    }
+}
+
+impl Drop for Sandbox {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.dir);
+        for entry in std::fs::read_dir("/dev/shm")
+            .into_iter()
+            .flatten()
+            .flatten()
+        {
+            if entry
+                .file_name()
+                .to_string_lossy()
+                .starts_with(&self.prefix)
+            {
+                let _ = std::fs::remove_file(entry.path());
+            }
+        }
+    }
 }

@@ -1,0 +1,163 @@
+//! A batch belongs to the client that created it: every command of another
+//! client on it is refused, saying so, and its owner steps on, bit for bit
+//! as an in-process batch, whatever the others try.
+
+mod common;
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use common::*;
+use env_core::batch::{AutoresetMode, Batch};
+use env_core::control::NoControllers;
+use env_core::env::{EnvConfig, ResetOptions};
+use env_server::client::{ClientError, Connection};
+use env_server::protocol::{Command, section};
+use serde_json::json;
+
+/// An in-process twin of a batch of [`config`] with `num_envs` envs.
+fn twin(num_envs: usize) -> Batch {
+    Batch::new(
+        EnvConfig::from_json(&config().to_string()).unwrap(),
+        Arc::new(NoControllers),
+        num_envs,
+        1,
+        AutoresetMode::NextStep,
+    )
+    .unwrap()
+}
+
+#[test]
+fn every_command_of_a_foreign_client_is_refused_and_the_owner_steps_on() {
+    let name = unique("iso");
+    let server = Server::start(&name);
+    let owner = connect(&name);
+    let spec = create(&owner, 2);
+    let batch = id(&spec);
+    owner
+        .call(Command::Reset, batch, &json!({"seed": 5}))
+        .unwrap();
+    let mut local = twin(2);
+    local.reset(Some(5), &ResetOptions::default(), None).unwrap();
+    let mut stepper = owner.stepper(&spec).unwrap();
+    let snapshot = owner
+        .call_bytes(Command::Snapshot, batch, 0, &[])
+        .unwrap()
+        .1;
+    let step_both = |stepper: &mut env_server::client::Stepper, local: &mut Batch, k: usize| {
+        let actions = [0.1 * k as f32, -0.2, 0.3, 0.05 * k as f32];
+        let (h, body) = stepper.step(&actions).unwrap();
+        local.step(&actions).unwrap();
+        assert_eq!(
+            section(&h, &body, 0),
+            f32_bytes(&local.buffers().observations),
+            "step {k}: the owner's batch moved off its in-process twin"
+        );
+    };
+
+    let foreign = connect(&name);
+    let size = json!({"width": 32, "height": 16}).to_string().into_bytes();
+    let set = json!({"field": "randomisation.hull_mass", "value": [0.9, 1.1]})
+        .to_string()
+        .into_bytes();
+    let attempts: [(Command, &[u8]); 7] = [
+        (Command::Reset, b"{\"seed\": 1}"),
+        (Command::Describe, b""),
+        (Command::Snapshot, b""),
+        (Command::Restore, &snapshot),
+        (Command::Render, &size),
+        (Command::SetConfig, &set),
+        (Command::Close, b""),
+    ];
+    for (k, (command, body)) in attempts.into_iter().enumerate() {
+        step_both(&mut stepper, &mut local, k);
+        let e = refusal(foreign.call_bytes(command, batch, 0, body));
+        assert!(
+            e.contains("belongs to another client"),
+            "{command:?} by a foreign client: {e}"
+        );
+    }
+    // Even knowing the step service's secret name, another client cannot
+    // step the batch: the owner holds its one client slot, and a port of
+    // another node would be refused.
+    match foreign.stepper(&spec) {
+        Ok(mut intruder) => {
+            let e = refusal(intruder.step(&[0.0; 4]));
+            assert!(e.contains("belongs to another client"), "{e}");
+        }
+        Err(e) => assert!(!matches!(e, ClientError::ServerGone(_)), "{e}"),
+    }
+    for k in 7..12 {
+        step_both(&mut stepper, &mut local, k);
+    }
+    // The foreign client's own batches work as usual.
+    let other = create(&foreign, 1);
+    foreign
+        .call(Command::Reset, id(&other), &json!({"seed": 1}))
+        .unwrap();
+    drop(stepper);
+    drop((owner, foreign));
+    assert!(server.interrupt().success());
+}
+
+#[test]
+fn a_foreign_stepper_opened_first_is_refused_and_cannot_step() {
+    let name = unique("iso2");
+    let server = Server::start(&name);
+    let owner = connect(&name);
+    let spec = create(&owner, 1);
+    owner
+        .call(Command::Reset, id(&spec), &json!({"seed": 2}))
+        .unwrap();
+    // The name leaked to another process, which opens the step service
+    // before the owner does.
+    let foreign = connect(&name);
+    let mut intruder = foreign.stepper(&spec).unwrap();
+    let e = refusal(intruder.step(&[0.0; 2]));
+    assert!(e.contains("belongs to another client"), "{e}");
+    drop(intruder);
+    // Once it lets go, the owner steps.
+    let mut stepper = owner.stepper(&spec).unwrap();
+    stepper.step(&[0.0; 2]).unwrap();
+    drop(stepper);
+    drop((owner, foreign));
+    assert!(server.interrupt().success());
+}
+
+#[test]
+fn a_closed_batch_is_reported_as_closed_not_as_a_gone_server() {
+    let name = unique("closed");
+    let server = Server::start(&name);
+    let mut c = connect(&name);
+    c.set_timeout(Duration::from_secs(20));
+    let spec = create(&c, 1);
+    c.call(Command::Reset, id(&spec), &json!({"seed": 3}))
+        .unwrap();
+    let mut stepper = c.stepper(&spec).unwrap();
+    stepper.step(&[0.0; 2]).unwrap();
+    c.call(Command::Close, id(&spec), &json!({})).unwrap();
+    match stepper.step(&[0.0; 2]) {
+        Err(ClientError::BatchClosed(b)) => assert_eq!(b, id(&spec)),
+        other => panic!("expected BatchClosed, got {other:?}"),
+    }
+    drop(stepper);
+    // The server is fine.
+    create(&c, 1);
+    drop(c);
+    assert!(server.interrupt().success());
+}
+
+/// Connections of one process each count as a client of their own.
+#[test]
+fn two_connections_of_one_process_do_not_share_batches() {
+    let name = unique("iso3");
+    let server = Server::start(&name);
+    let first = connect(&name);
+    let second: Connection = connect(&name);
+    let spec = create(&first, 1);
+    let e = refusal(second.call(Command::Describe, id(&spec), &json!({})));
+    assert!(e.contains("belongs to another client"), "{e}");
+    first.call(Command::Describe, id(&spec), &json!({})).unwrap();
+    drop((first, second));
+    assert!(server.interrupt().success());
+}

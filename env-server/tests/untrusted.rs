@@ -1,0 +1,242 @@
+//! Shared memory is untrusted input. A hostile client owns its request
+//! chunks, header included: here one rewrites the element count of its
+//! requests before sending them, as the chaos run did, and the server
+//! refuses each request and keeps serving.
+
+mod common;
+
+use std::time::{Duration, Instant};
+
+use common::*;
+use env_server::protocol::{
+    self, Command, ControlRequest, ControlResponse, PROTOCOL_VERSION, StepRequest, StepResponse,
+};
+use iceoryx2::port::client::Client;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::prelude::*;
+use iceoryx2::service::header::request_response::RequestHeader;
+use serde_json::{Value, json};
+
+type ControlClient = Client<ipc::Service, [u8], ControlRequest, [u8], ControlResponse>;
+type StepClient = Client<ipc::Service, [f32], StepRequest, [u8], StepResponse>;
+
+/// Overwrites the element count in a request's iceoryx2 header, which sits
+/// in the client's own shared memory, as a hostile process can. The count's
+/// place is found by its value: `loaned` must be unusual enough to occur
+/// once in the header.
+fn forge_count(header: &RequestHeader, loaned: u64, forged: u64) {
+    let base = (header as *const RequestHeader).cast_mut().cast::<u8>();
+    let size = size_of::<RequestHeader>();
+    // SAFETY: reads the header's own bytes.
+    let bytes = unsafe { std::slice::from_raw_parts(base, size) };
+    let at: Vec<usize> = (0..=size - 8)
+        .step_by(8)
+        .filter(|&o| u64::from_ne_bytes(bytes[o..o + 8].try_into().unwrap()) == loaned)
+        .collect();
+    assert_eq!(at.len(), 1, "the count {loaned} is not unique in the header");
+    // SAFETY: an aligned u64 inside the header, in writable shared memory
+    // of this client; the server reads it only after `send`.
+    unsafe { base.add(at[0]).cast::<u64>().write_volatile(forged) };
+}
+
+/// A client made of bare iceoryx2 ports, which can send what it likes.
+struct Raw {
+    node: Node<ipc::Service>,
+    control: ControlClient,
+    notifier: Notifier<ipc::Service>,
+}
+
+impl Raw {
+    fn open(name: &str) -> Self {
+        let node = NodeBuilder::new().create::<ipc::Service>().unwrap();
+        let control = node
+            .service_builder(&ServiceName::new(&protocol::control_service(name)).unwrap())
+            .request_response::<[u8], [u8]>()
+            .request_user_header::<ControlRequest>()
+            .response_user_header::<ControlResponse>()
+            .open()
+            .unwrap()
+            .client_builder()
+            .initial_max_slice_len(4099)
+            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .create()
+            .unwrap();
+        let notifier = node
+            .service_builder(&ServiceName::new(&protocol::request_event(name)).unwrap())
+            .event()
+            .open()
+            .unwrap()
+            .notifier_builder()
+            .create()
+            .unwrap();
+        Self {
+            node,
+            control,
+            notifier,
+        }
+    }
+
+    /// Sends `command` with `body`, the count rewritten to `forged`; the
+    /// reply's status and body.
+    fn call(&self, command: Command, batch: u64, body: &[u8], forged: Option<u64>) -> (u32, Value) {
+        let mut request = self.control.loan_slice_uninit(body.len()).unwrap();
+        *request.user_header_mut() = ControlRequest {
+            version: PROTOCOL_VERSION,
+            command: command as u32,
+            batch,
+            env: 0,
+            reserved: 0,
+        };
+        let request = request.write_from_slice(body);
+        if let Some(forged) = forged {
+            forge_count(request.header(), body.len() as u64, forged);
+        }
+        let pending = request.send().unwrap();
+        self.notifier.notify().unwrap();
+        let deadline = Instant::now() + Duration::from_secs(20);
+        loop {
+            if let Some(reply) = pending.receive().unwrap() {
+                let status = reply.user_header().status;
+                return (status, serde_json::from_slice(reply.payload()).unwrap());
+            }
+            assert!(Instant::now() < deadline, "no reply: the server is down?");
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+}
+
+#[test]
+fn forged_lengths_in_control_requests_are_refused() {
+    let name = unique("forge");
+    let server = Server::start(&name);
+    let honest = connect(&name);
+    let spec = create(&honest, 1);
+    let batch = id(&spec);
+    honest
+        .call(Command::Reset, batch, &json!({"seed": 1}))
+        .unwrap();
+    let snapshot = honest
+        .call_bytes(Command::Snapshot, batch, 0, &[])
+        .unwrap()
+        .1;
+    let mut stepper = honest.stepper(&spec).unwrap();
+
+    let raw = Raw::open(&name);
+    let (_, own) = raw.call(
+        Command::Create,
+        0,
+        json!({"config": config(), "num_envs": 1, "threads": 1})
+            .to_string()
+            .as_bytes(),
+        None,
+    );
+    let own = id(&own);
+    // A snapshot whose header claims 2^40 payload bytes, in a request that
+    // claims 2^40 elements: the chaos run's SIGSEGV.
+    let mut claims = snapshot.clone();
+    claims[20..28].copy_from_slice(&(1u64 << 40).to_le_bytes());
+    // Padded to an unusual length, which the forge finds in the header.
+    claims.resize(4099, 0);
+    for (body, forged, expected) in [
+        (&claims, 1u64 << 40, "at most 1048576 are allowed"),
+        (&claims, u64::MAX, "at most 1048576 are allowed"),
+        // Within the limit but past the end of this client's chunk: the
+        // copy reports the unmapped bytes (or, where the next mapping
+        // happens to be readable, the snapshot's checks refuse it).
+        (&claims, 1 << 20, "restore"),
+    ] {
+        let (status, reply) = raw.call(Command::Restore, own, body, Some(forged));
+        assert_eq!(status, 1, "{reply}");
+        let e = reply["error"].as_str().unwrap();
+        assert!(e.contains(expected), "{e}");
+        // Everyone else is served as before.
+        stepper.step(&[0.1, 0.1]).unwrap();
+    }
+    // The snapshot header's own claim, with a true request length.
+    let mut restore = snapshot.clone();
+    restore[20..28].copy_from_slice(&(1u64 << 40).to_le_bytes());
+    let (status, reply) = raw.call(Command::Restore, own, &restore, None);
+    assert_eq!(status, 1);
+    let e = reply["error"].as_str().unwrap();
+    assert!(e.starts_with("restore: ") && e.contains("1099511627776"), "{e}");
+    stepper.step(&[0.1, 0.1]).unwrap();
+    drop(stepper);
+    drop((honest, raw));
+    assert!(server.interrupt().success());
+}
+
+#[test]
+fn forged_lengths_in_step_requests_are_refused() {
+    let name = unique("forgestep");
+    let server = Server::start(&name);
+    let c = connect(&name); // waits for the server
+    let raw = Raw::open(&name);
+    let (_, spec) = raw.call(
+        Command::Create,
+        0,
+        json!({"config": config(), "num_envs": 1024, "threads": 1})
+            .to_string()
+            .as_bytes(),
+        None,
+    );
+    // The batch's owner forges its own steps' lengths.
+    let node = &raw.node;
+    let client: StepClient = node
+        .service_builder(&ServiceName::new(spec["step_service"].as_str().unwrap()).unwrap())
+        .request_response::<[f32], [u8]>()
+        .request_user_header::<StepRequest>()
+        .response_user_header::<StepResponse>()
+        .open()
+        .unwrap()
+        .client_builder()
+        .initial_max_slice_len(3)
+        .create()
+        .unwrap();
+    let wake = node
+        .service_builder(&ServiceName::new(spec["step_event"].as_str().unwrap()).unwrap())
+        .event()
+        .open()
+        .unwrap()
+        .notifier_builder()
+        .create()
+        .unwrap();
+    for forged in [1u64 << 40, 2048, u64::MAX] {
+        let mut request = client.loan_slice_uninit(3).unwrap();
+        *request.user_header_mut() = StepRequest {
+            version: PROTOCOL_VERSION,
+            reserved: 0,
+            batch: id(&spec),
+            seq: 1,
+        };
+        let request = request.write_from_slice(&[0.0; 3]);
+        forge_count(request.header(), 3, forged);
+        let pending = request.send().unwrap();
+        wake.notify().unwrap();
+        let deadline = Instant::now() + Duration::from_secs(20);
+        let (status, message) = loop {
+            if let Some(reply) = pending.receive().unwrap() {
+                break (
+                    reply.user_header().status,
+                    String::from_utf8_lossy(reply.payload()).into_owned(),
+                );
+            }
+            assert!(Instant::now() < deadline, "no reply: the server is down?");
+            std::thread::sleep(Duration::from_millis(2));
+        };
+        assert_eq!(status, 1, "{message}");
+        // 2048 is the batch's true count, which reaches past this client's
+        // 3-value chunk: the copy reports unmapped bytes, or, where the
+        // next mapping is readable, the batch refuses what it read (it was
+        // never reset).
+        let expected = if forged == 2048 {
+            ["outside its shared memory", "never reset"]
+        } else {
+            ["values; the batch takes 2048", "values; the batch takes 2048"]
+        };
+        assert!(expected.iter().any(|e| message.contains(e)), "{message}");
+    }
+    // The server still serves.
+    create(&c, 1);
+    drop(c);
+    assert!(server.interrupt().success());
+}
