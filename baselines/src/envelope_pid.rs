@@ -17,6 +17,10 @@ use crate::servo::{IdlerServo, TUNED, fixed};
 /// θref is recomputed this often (s). Paper: 2e-2.
 pub const REFERENCE_PERIOD: f64 = 0.02;
 
+/// 2⁵³: the largest count that f64 holds exactly, and so the largest step
+/// count a state can carry.
+const MAX_EXACT: f64 = 9_007_199_254_740_992.0;
+
 /// Which gains the envelope PID runs with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Preset {
@@ -67,6 +71,9 @@ pub struct EnvelopePid {
     servo: IdlerServo,
     /// θref held per side (rad).
     theta_ref: [f64; 2],
+    /// The tensioner's travel, [θ0 − Δθmax, θ0 + Δθmax] (rad): where θref
+    /// is sought.
+    travel: (f64, f64),
     /// Physics steps between θref updates.
     every: u64,
     /// Physics steps taken.
@@ -81,6 +88,7 @@ impl EnvelopePid {
         Self {
             servo: IdlerServo::new(vehicle, gains),
             theta_ref: [p.tensioner.theta0; 2],
+            travel: p.tensioner.theta_range(),
             every: (REFERENCE_PERIOD / p.integration.step).round().max(1.0) as u64,
             steps: 0,
         }
@@ -134,8 +142,22 @@ impl EnvelopePid {
 
     fn set_state(&mut self, state: &[f64]) -> Result<(), String> {
         let s: [f64; 7] = fixed(state, "envelope PID")?;
-        if s[6] < 0.0 || s[6].fract() != 0.0 {
-            return Err(format!("envelope PID step count {} is not a count", s[6]));
+        // θref is θ0 or a root found within the travel, to the solver's
+        // rounding (its regula falsi may step an ulp outside).
+        let (lo, hi) = self.travel;
+        for (side, &theta) in s[4..6].iter().enumerate() {
+            if !(lo - 1e-9..=hi + 1e-9).contains(&theta) {
+                return Err(format!(
+                    "envelope PID θref[{side}] = {theta} rad: outside the tensioner's travel [{lo}, {hi}] rad"
+                ));
+            }
+        }
+        // Whole, and exact in f64 (so below 2⁵³, far from u64 overflow).
+        if !(0.0..=MAX_EXACT).contains(&s[6]) || s[6].fract() != 0.0 {
+            return Err(format!(
+                "envelope PID step count {}: not a whole number in [0, 2^53]",
+                s[6]
+            ));
         }
         self.servo.set_state([s[0], s[1], s[2], s[3]]);
         self.theta_ref = [s[4], s[5]];

@@ -94,11 +94,20 @@ impl IdlerServo {
     }
 }
 
-/// Reads exactly `N` numbers of a controller state.
+/// Reads exactly `N` finite numbers of a controller state: a restored
+/// state comes from bytes anyone can forge, and a non-finite integrator
+/// would make the spool command NaN.
 pub(crate) fn fixed<const N: usize>(state: &[f64], what: &str) -> Result<[f64; N], String> {
-    state
+    let numbers: [f64; N] = state
         .try_into()
-        .map_err(|_| format!("{what} state has {} numbers, expected {N}", state.len()))
+        .map_err(|_| format!("{what} state has {} numbers, expected {N}", state.len()))?;
+    match numbers.iter().position(|x| !x.is_finite()) {
+        Some(i) => Err(format!(
+            "{what} state[{i}] = {}: must be finite",
+            numbers[i]
+        )),
+        None => Ok(numbers),
+    }
 }
 
 /// The env's `setpoint` mode: the agent's command is the idler-arm

@@ -106,7 +106,12 @@ pub trait ActionController: Send {
     fn state(&self) -> Vec<f64>;
 
     /// Restores what [`ActionController::state`] returned; an error says
-    /// what does not fit.
+    /// what does not fit. The numbers come from a snapshot, which anyone
+    /// can forge (its checksum is no authenticator), so an implementation
+    /// must refuse, naming the number and its value, every state it could
+    /// not have produced: the wrong count, a non-finite number, a value out
+    /// of its range (a count that is not a whole number, a reference outside
+    /// the travel), and leave itself unchanged when it does.
     fn set_state(&mut self, state: &[f64]) -> Result<(), String>;
 }
 

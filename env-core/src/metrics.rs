@@ -10,6 +10,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::env::observation::SPAN_NAMES;
+use crate::error::{self, ParamError};
 use crate::vehicle::measure::{Measurements, UPPER_SPANS};
 
 /// Count, mean and spread of a stream (Welford's update: no cancellation
@@ -42,6 +43,25 @@ impl Moments {
             f64::NAN
         }
     }
+
+    /// Checks restored moments of at most `samples` values.
+    fn validate(&self, field: &str, samples: u64) -> Result<(), ParamError> {
+        at_most(&format!("{field}.count"), self.count, samples)?;
+        error::finite(&format!("{field}.mean"), self.mean)?;
+        error::non_negative(&format!("{field}.m2"), self.m2)
+    }
+}
+
+/// Checks that the count `value` does not exceed the `samples` recorded.
+fn at_most(field: &str, value: u64, samples: u64) -> Result<(), ParamError> {
+    if value > samples {
+        return Err(error::out_of_range(
+            field,
+            value as f64,
+            format!("more than the {samples} samples recorded"),
+        ));
+    }
+    Ok(())
 }
 
 /// The metric keys, in [`EpisodeMetrics::values`] order.
@@ -134,6 +154,65 @@ impl EpisodeMetrics {
     /// Samples recorded.
     pub fn samples(&self) -> u64 {
         self.samples
+    }
+
+    /// Checks restored metrics: sampled every `interval` (s, bit for bit),
+    /// at most `max_samples` samples, and every count, sum and extreme one
+    /// that [`EpisodeMetrics::record`] could have made of them (counts
+    /// within the samples, sums of squares finite and not negative, a span's
+    /// peak −∞ exactly while it has no sample).
+    pub fn validate(&self, interval: f64, max_samples: u64) -> Result<(), ParamError> {
+        if self.interval.to_bits() != interval.to_bits() {
+            return Err(error::out_of_range(
+                "interval",
+                self.interval,
+                format!("s, but the env samples every {interval} s"),
+            ));
+        }
+        let n = self.samples;
+        at_most("samples", n, max_samples)?;
+        for (sums, side) in self.sides.iter().zip(["left", "right"]) {
+            let field = |name: &str| format!("sides.{side}.{name}");
+            let measured = sums.envelope_errors.len() as u64;
+            if measured.checked_add(sums.envelope_unmeasured) != Some(n) {
+                return Err(error::out_of_range(
+                    &field("envelope_unmeasured"),
+                    sums.envelope_unmeasured as f64,
+                    format!("plus {measured} measured envelope errors must make the {n} samples"),
+                ));
+            }
+            for (k, &e) in sums.envelope_errors.iter().enumerate() {
+                error::non_negative(&field(&format!("envelope_errors[{k}]")), e)?;
+            }
+            error::non_negative(&field("envelope_squares"), sums.envelope_squares)?;
+            for (k, (t, &peak)) in sums.tension.iter().zip(&sums.tension_peak).enumerate() {
+                t.validate(&field(&format!("tension[{k}]")), n)?;
+                let peak_field = field(&format!("tension_peak[{k}]"));
+                if t.count == 0 && peak != f64::NEG_INFINITY {
+                    return Err(error::out_of_range(
+                        &peak_field,
+                        peak,
+                        "must be -inf while the span has no sample",
+                    ));
+                }
+                if t.count > 0 {
+                    error::finite(&peak_field, peak)?;
+                }
+            }
+            sums.chain.validate(&field("chain"), n)?;
+            if sums.chain.count != n {
+                return Err(error::out_of_range(
+                    &field("chain.count"),
+                    sums.chain.count as f64,
+                    format!("every one of the {n} samples has a chain length"),
+                ));
+            }
+            error::non_negative(&field("wheel_off_time"), sums.wheel_off_time)?;
+            at_most(&field("disengagements"), sums.disengagements, n)?;
+            error::non_negative(&field("spool_squares"), sums.spool_squares)?;
+        }
+        error::non_negative("acceleration_squares", self.acceleration_squares)?;
+        error::non_negative("heave_peak", self.heave_peak)
     }
 
     /// The metrics as (key, value) pairs in a fixed order; NaN where there

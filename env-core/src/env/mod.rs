@@ -24,10 +24,10 @@ pub use observation::{Feature, OBS_BOUND};
 pub use reward::RewardTerms;
 pub use snapshot::SnapshotError;
 
-use crate::ParamError;
 use crate::control::{
     ActionController, ControlContext, ControllerFactory, NoControllers, TensionerController,
 };
+use crate::error::{self, ParamError};
 use crate::hydraulics::Valve;
 use crate::metrics::EpisodeMetrics;
 use crate::params::VehicleParams;
@@ -36,7 +36,7 @@ use crate::scenario::ScenarioSpec;
 use crate::vehicle::Vehicle;
 use crate::vehicle::measure::Measurements;
 use crate::vehicle::run::{Run, RunError, RunSnapshot};
-use crate::vehicle::settle;
+use crate::vehicle::{SimError, settle};
 
 /// Why an env call failed. The env is left as it was before the call.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -118,6 +118,110 @@ struct EpisodeDraw {
     slack: f64,
 }
 
+/// `vehicle` with the randomisation `factors` (in [`Randomisation::factors`]
+/// order) and the track-wear `slack` (m) applied.
+fn randomised(vehicle: &VehicleParams, factors: &[f64; 6], slack: f64) -> VehicleParams {
+    let mut params = vehicle.clone();
+    let h = &mut params.hydraulics;
+    h.flow_gain *= factors[0];
+    h.flow_pressure_coeff *= factors[1];
+    h.leakage_coeff *= factors[2];
+    h.bulk_modulus *= factors[3];
+    let hull = &mut params.hull;
+    hull.mass *= factors[4];
+    hull.pitch_inertia *= factors[4];
+    hull.roll_inertia *= factors[4];
+    params.track.bushing_stiffness *= factors[5];
+    params.track.running_offset -= slack / TAU;
+    params
+}
+
+/// Longest draw a snapshot may hold (bytes of JSON): a draw is about 2.5 KB
+/// and each bump of its road adds some 70 bytes, so this admits about 900
+/// bumps (building a road costs its length times its bumps).
+const MAX_DRAW_LEN: usize = 1 << 16;
+
+impl EpisodeDraw {
+    /// Checks a restored draw against the env's `config`: each factor and
+    /// the slack within the config's range (or nominal: 1, and 0 m, as a
+    /// reset with `randomise: false` draws them), and the parameters
+    /// exactly the config's vehicle with them applied. The scenario is
+    /// checked when it is built.
+    fn validate(&self, config: &EnvConfig) -> Result<(), ParamError> {
+        let d = &config.randomisation;
+        for ((name, range), &factor) in d.factors().iter().zip(&self.factors) {
+            drawn(&format!("factors.{name}"), factor, *range, 1.0)?;
+        }
+        drawn("slack", self.slack, d.slack, 0.0)?;
+        let expected = randomised(&config.vehicle, &self.factors, self.slack);
+        if self.params == expected {
+            return Ok(());
+        }
+        let (a, b) = (
+            serde_json::to_value(&self.params),
+            serde_json::to_value(&expected),
+        );
+        let (field, value, wanted) = match (a, b) {
+            (Ok(a), Ok(b)) => first_difference(&a, &b, "params".into()),
+            _ => None,
+        }
+        .unwrap_or_else(|| ("params".into(), f64::NAN, f64::NAN));
+        Err(error::out_of_range(
+            &field,
+            value,
+            format!(
+                "not the config's vehicle with the draw's factors and slack, which has {wanted}"
+            ),
+        ))
+    }
+}
+
+/// Checks that a drawn `value` lies in the randomisation `range` or is the
+/// `nominal` one.
+fn drawn(field: &str, value: f64, range: [f64; 2], nominal: f64) -> Result<(), ParamError> {
+    error::finite(field, value)?;
+    if value != nominal && !(range[0]..=range[1]).contains(&value) {
+        return Err(error::out_of_range(
+            field,
+            value,
+            format!(
+                "outside the config's randomisation range [{}, {}] (and not the nominal {nominal})",
+                range[0], range[1]
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The first number at which JSON trees `a` and `b` differ: its path from
+/// `path`, and its value in each (NaN where it is not a number).
+fn first_difference(
+    a: &serde_json::Value,
+    b: &serde_json::Value,
+    path: String,
+) -> Option<(String, f64, f64)> {
+    use serde_json::Value;
+    match (a, b) {
+        (Value::Object(a), Value::Object(b)) => a.iter().find_map(|(key, x)| {
+            first_difference(
+                x,
+                b.get(key).unwrap_or(&Value::Null),
+                format!("{path}.{key}"),
+            )
+        }),
+        (Value::Array(a), Value::Array(b)) if a.len() == b.len() => a
+            .iter()
+            .zip(b)
+            .enumerate()
+            .find_map(|(i, (x, y))| first_difference(x, y, format!("{path}[{i}]"))),
+        _ if a == b => None,
+        _ => {
+            let number = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
+            Some((path, number(a), number(b)))
+        }
+    }
+}
+
 /// An episode in progress.
 struct Episode {
     draw: EpisodeDraw,
@@ -135,17 +239,19 @@ struct Episode {
 
 /// The serialised form of an env.
 #[derive(Serialize, Deserialize)]
-struct EnvState {
+struct EnvState<'a> {
     rng: ChaCha8Rng,
     noise_rng: ChaCha8Rng,
-    episode: Option<EpisodeState>,
+    #[serde(borrow)]
+    episode: Option<EpisodeState<'a>>,
 }
 
 #[derive(Serialize, Deserialize)]
-struct EpisodeState {
+struct EpisodeState<'a> {
     /// The [`EpisodeDraw`] as JSON (floats round-trip exactly): the
-    /// scenario's tagged enum is beyond bincode's serde support.
-    draw: String,
+    /// scenario's tagged enum is beyond bincode's serde support. Borrowed
+    /// from the bytes on restore, so its claimed length allocates nothing.
+    draw: &'a str,
     run: RunSnapshot,
     controller: Vec<f64>,
     steps: u64,
@@ -153,6 +259,43 @@ struct EpisodeState {
     filtered_action: [f64; 2],
     done: bool,
     metrics: EpisodeMetrics,
+}
+
+impl EpisodeState<'_> {
+    /// Checks the fields that need no rebuilt run, for an env with
+    /// `config`: the draw's size, the action filter within [−1, 1] (and 0
+    /// while it is off), and no controller state in `valve` mode.
+    fn validate(&self, config: &EnvConfig) -> Result<(), ParamError> {
+        if self.draw.len() > MAX_DRAW_LEN {
+            return Err(error::out_of_range(
+                "draw",
+                self.draw.len() as f64,
+                format!("bytes of JSON, over the {MAX_DRAW_LEN}-byte limit"),
+            ));
+        }
+        for (s, &f) in self.filtered_action.iter().enumerate() {
+            let field = format!("filtered_action[{s}]");
+            error::finite(&field, f)?;
+            if config.action_time_constant == 0.0 && f != 0.0 {
+                return Err(error::out_of_range(
+                    &field,
+                    f,
+                    "must be 0: the action filter is off",
+                ));
+            }
+            if f.abs() > 1.0 {
+                return Err(error::out_of_range(&field, f, "beyond the actions' ±1"));
+            }
+        }
+        if config.action_mode == ActionMode::Valve && !self.controller.is_empty() {
+            return Err(error::out_of_range(
+                "controller",
+                self.controller.len() as f64,
+                "numbers, but `valve` mode has no controller state",
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// Holds the agent's command for an [`ActionController`] over a control
@@ -527,20 +670,8 @@ impl Env {
             slack = 0.0;
             (heave_rate, pitch_rate) = (0.0, 0.0);
         }
-        let mut params = self.config.vehicle.clone();
-        let h = &mut params.hydraulics;
-        h.flow_gain *= factors[0];
-        h.flow_pressure_coeff *= factors[1];
-        h.leakage_coeff *= factors[2];
-        h.bulk_modulus *= factors[3];
-        let hull = &mut params.hull;
-        hull.mass *= factors[4];
-        hull.pitch_inertia *= factors[4];
-        hull.roll_inertia *= factors[4];
-        params.track.bushing_stiffness *= factors[5];
-        params.track.running_offset -= slack / TAU;
         let draw = EpisodeDraw {
-            params,
+            params: randomised(&self.config.vehicle, &factors, slack),
             scenario,
             factors,
             slack,
@@ -765,64 +896,150 @@ impl Env {
     /// The env's whole state (the episode's physics, controller and
     /// scenario, and the RNG) as bytes; see [`snapshot`] for the format.
     pub fn snapshot(&self) -> Result<Vec<u8>, EnvError> {
+        let draw = self
+            .episode
+            .as_ref()
+            .map(|e| serde_json::to_string(&e.draw).unwrap_or_default());
         let state = EnvState {
             rng: self.rng.clone(),
             noise_rng: self.noise_rng.clone(),
-            episode: self.episode.as_ref().map(|e| EpisodeState {
-                draw: serde_json::to_string(&e.draw).unwrap_or_default(),
-                run: e.run.snapshot(),
-                controller: e.controller.as_ref().map_or(Vec::new(), |c| c.state()),
-                steps: e.steps,
-                spool: e.spool,
-                filtered_action: e.filtered_action,
-                done: e.done,
-                metrics: e.metrics.clone(),
-            }),
+            episode: self
+                .episode
+                .as_ref()
+                .zip(draw.as_deref())
+                .map(|(e, draw)| EpisodeState {
+                    draw,
+                    run: e.run.snapshot(),
+                    controller: e.controller.as_ref().map_or(Vec::new(), |c| c.state()),
+                    steps: e.steps,
+                    spool: e.spool,
+                    filtered_action: e.filtered_action,
+                    done: e.done,
+                    metrics: e.metrics.clone(),
+                }),
         };
         Ok(snapshot::encode(self.digest, &state)?)
     }
 
     /// Restores bytes of [`Env::snapshot`] from an env with the same config;
     /// the env then continues bit-identically. On error nothing changes.
+    ///
+    /// Snapshots are checked, not authenticated: the FNV-1a checksum guards
+    /// against corruption only, and anyone can forge it. So every field is
+    /// validated before anything changes, and a snapshot that could not
+    /// have come from this env is refused ([`SnapshotError::Invalid`] names
+    /// the field and its value): the header and payload size (see
+    /// [`snapshot`]); the draw's randomisation factors and slack within the
+    /// config's ranges (or nominal), its vehicle exactly the config's with
+    /// them applied, its scenario accepted by the scenario's own checks; the
+    /// physics state of the vehicle's length, finite and within generous
+    /// bounds per kind of coordinate, its clock agreeing with its step
+    /// count, the contact candidates naming existing wheels and shoes in
+    /// order; the speed controller, valves and drive inputs finite and in
+    /// range; the tensioner controller's state (its own `set_state`
+    /// checks); the agent step count matching the physics steps, a running
+    /// episode not past its end, the last spool the one acting in the
+    /// state, the action filter within ±1, and the episode metrics
+    /// consistent with their sample count. A snapshot taken after
+    /// [`Env::set_config`] narrowed the randomisation mid-episode is
+    /// refused, as its episode is not one the config draws.
+    ///
     /// The config digest does not cover the controller factory: restoring
     /// into an env whose factory builds controllers with other gains is
     /// accepted and then runs with those gains.
     pub fn restore(&mut self, bytes: &[u8]) -> Result<(), EnvError> {
         let state: EnvState = snapshot::decode(self.digest, bytes)?;
-        let resume = |e: String| EnvError::Snapshot(SnapshotError::Resume(e));
-        let episode = match state.episode {
-            None => None,
-            Some(s) => {
-                let draw: EpisodeDraw =
-                    serde_json::from_str(&s.draw).map_err(|e| resume(e.to_string()))?;
-                let vehicle = if draw.params == self.config.vehicle {
-                    self.base.clone()
-                } else {
-                    Arc::new(Vehicle::new(draw.params.clone()).map_err(|e| resume(e.to_string()))?)
-                };
-                let scenario = draw.scenario.build().map_err(|e| resume(e.to_string()))?;
-                let run =
-                    Run::resume(vehicle, scenario, s.run).map_err(|e| resume(e.to_string()))?;
-                let mut controller = self.controller()?;
-                if let Some(c) = controller.as_mut() {
-                    c.set_state(&s.controller).map_err(resume)?;
-                }
-                Some(Episode {
-                    draw,
-                    run,
-                    controller,
-                    steps: s.steps,
-                    spool: s.spool,
-                    filtered_action: s.filtered_action,
-                    done: s.done,
-                    metrics: s.metrics,
-                })
-            }
-        };
+        let episode = state.episode.map(|s| self.resume(s)).transpose()?;
         self.rng = state.rng;
         self.noise_rng = state.noise_rng;
         self.episode = episode;
         Ok(())
+    }
+
+    /// Rebuilds an episode from its snapshot, checking every field: the
+    /// cheap ones first, then those that need the vehicle, the road and a
+    /// force evaluation.
+    fn resume(&self, s: EpisodeState<'_>) -> Result<Episode, EnvError> {
+        let invalid = |part: &'static str, source| SnapshotError::Invalid { part, source };
+        let unresumable = |e: String| SnapshotError::Resume(e);
+        s.validate(&self.config)
+            .map_err(|e| invalid("episode", e))?;
+        // At most one sample at the reset and one per agent step.
+        s.metrics
+            .validate(self.config.control_period, s.steps.saturating_add(1))
+            .map_err(|e| invalid("episode.metrics", e))?;
+        let draw: EpisodeDraw =
+            serde_json::from_str(s.draw).map_err(|e| unresumable(format!("episode.draw: {e}")))?;
+        draw.validate(&self.config)
+            .map_err(|e| invalid("episode.draw", e))?;
+        let vehicle = if draw.params == self.config.vehicle {
+            self.base.clone()
+        } else {
+            Arc::new(Vehicle::new(draw.params.clone()).map_err(|e| unresumable(e.to_string()))?)
+        };
+        let scenario = draw
+            .scenario
+            .build()
+            .map_err(|e| unresumable(e.to_string()))?;
+        let mut run = Run::resume(vehicle, scenario, s.run).map_err(|e| match e {
+            RunError::Snapshot(e) => invalid("episode.run", e),
+            RunError::Sim(SimError::Snapshot(e)) => invalid("episode.run.sim", e),
+            other => unresumable(other.to_string()),
+        })?;
+        let mut controller = self.controller()?;
+        if let Some(c) = controller.as_mut() {
+            c.set_state(&s.controller)
+                .map_err(|e| unresumable(format!("episode.controller: {e}")))?;
+        }
+        // What the env's own stepping keeps in step with the run.
+        let episode_error = |e| EnvError::from(invalid("episode", e));
+        let substeps = self.substeps as u64;
+        let physics = run.sim().steps();
+        // Physics steps after k agent steps; None past u64 (never equal).
+        let after = |k: u64| k.checked_mul(substeps);
+        // A step that goes non-finite ends the episode part-way through.
+        let consistent = if s.done {
+            s.steps > 0 && after(s.steps - 1) <= Some(physics) && Some(physics) <= after(s.steps)
+        } else {
+            Some(physics) == after(s.steps)
+        };
+        if !consistent {
+            return Err(episode_error(error::out_of_range(
+                "steps",
+                s.steps as f64,
+                format!(
+                    "agent steps of {substeps} physics steps each cannot make the run's {physics} (done: {})",
+                    s.done
+                ),
+            )));
+        }
+        if !s.done && run.finished() {
+            return Err(episode_error(error::out_of_range(
+                "done",
+                0.0,
+                "the run is past its scenario's end, so the episode is over",
+            )));
+        }
+        let m = run.measure();
+        for (side, (&spool, acting)) in s.spool.iter().zip(&m.sides).enumerate() {
+            if spool.to_bits() != acting.spool.to_bits() {
+                return Err(episode_error(error::out_of_range(
+                    &format!("spool[{side}]"),
+                    spool,
+                    format!("m, not the {} m spool acting in the state", acting.spool),
+                )));
+            }
+        }
+        Ok(Episode {
+            draw,
+            run,
+            controller,
+            steps: s.steps,
+            spool: s.spool,
+            filtered_action: s.filtered_action,
+            done: s.done,
+            metrics: s.metrics,
+        })
     }
 }
 

@@ -4,15 +4,38 @@
 //! Layout: the 8-byte magic `TGENVSNP`, the format version (u32 LE), an
 //! FNV-1a digest of the env's config as JSON (u64 LE), the payload length
 //! (u64 LE), an FNV-1a checksum of the payload (u64 LE), then the payload.
+//!
+//! Snapshots are checked, not authenticated. The checksum catches
+//! corruption (truncation, flipped bits), but FNV-1a is no authenticator:
+//! anyone can change a payload and recompute it. So the bytes are untrusted
+//! input: the header's payload length is capped at [`MAX_PAYLOAD`];
+//! decoding runs under a byte limit and reads strings in place, so a forged
+//! length cannot make it allocate much beyond what the bytes hold; and
+//! [`crate::env::Env::restore`] then validates every field of the decoded
+//! state (ranges, shapes, indexes, consistency with the env's config and
+//! with each other) before anything changes, so that no snapshot can make
+//! the env panic or step into a non-finite state.
 
-use serde::Serialize;
-use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
 use thiserror::Error;
+
+use crate::ParamError;
 
 const MAGIC: &[u8; 8] = b"TGENVSNP";
 /// Bumped whenever the payload's layout changes.
 pub const FORMAT_VERSION: u32 = 2;
 const HEADER: usize = 8 + 4 + 8 + 8 + 8;
+
+/// The largest payload encoded or decoded (bytes), 64 MiB. A snapshot is
+/// about 12 KB plus 16 bytes per sample of the episode metrics (one per
+/// agent step): an episode of 4 million agent steps, 11 hours at the
+/// default 0.01 s control period.
+pub const MAX_PAYLOAD: usize = 1 << 26;
+
+/// Bincode's decoding limit (bytes). It counts every integer at its full
+/// width, up to 16 bytes for a u128 that a varint stores in one, so it must
+/// exceed [`MAX_PAYLOAD`] by that factor to admit every payload that size.
+const DECODE_LIMIT: usize = 16 * MAX_PAYLOAD;
 
 /// Why bytes could not be restored.
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -30,6 +53,8 @@ pub enum SnapshotError {
     ForeignConfig { found: u64, expected: u64 },
     #[error("snapshot payload is {found} bytes, its header says {expected}")]
     Length { found: usize, expected: u64 },
+    #[error("snapshot payload of {length} bytes exceeds the {MAX_PAYLOAD}-byte limit")]
+    TooLarge { length: u64 },
     #[error("snapshot payload is corrupt: checksum {found:016x}, header says {expected:016x}")]
     Checksum { found: u64, expected: u64 },
     #[error("snapshot payload cannot be decoded: {0}")]
@@ -38,6 +63,13 @@ pub enum SnapshotError {
     Encode(String),
     #[error("snapshot decodes, but its state cannot be resumed: {0}")]
     Resume(String),
+    /// A field of the decoded state is out of range; `part` says where the
+    /// field (named by `source`) sits, e.g. `episode.run`.
+    #[error("snapshot refused: {part}.{source}")]
+    Invalid {
+        part: &'static str,
+        source: ParamError,
+    },
 }
 
 /// FNV-1a, 64-bit: a checksum against corruption, not an authenticator.
@@ -47,14 +79,21 @@ pub fn fnv1a(bytes: &[u8]) -> u64 {
     })
 }
 
-fn config() -> bincode::config::Configuration {
-    bincode::config::standard()
+fn config() -> impl bincode::config::Config {
+    bincode::config::standard().with_limit::<DECODE_LIMIT>()
 }
 
 /// Encodes `payload` for an env whose config digests to `config_digest`.
 pub fn encode<T: Serialize>(config_digest: u64, payload: &T) -> Result<Vec<u8>, SnapshotError> {
     let body = bincode::serde::encode_to_vec(payload, config())
         .map_err(|e| SnapshotError::Encode(e.to_string()))?;
+    if body.len() > MAX_PAYLOAD {
+        // Bytes that restore would refuse are not handed out.
+        return Err(SnapshotError::Encode(format!(
+            "the payload of {} bytes exceeds the {MAX_PAYLOAD}-byte limit",
+            body.len()
+        )));
+    }
     let mut out = Vec::with_capacity(HEADER + body.len());
     out.extend_from_slice(MAGIC);
     out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
@@ -65,8 +104,14 @@ pub fn encode<T: Serialize>(config_digest: u64, payload: &T) -> Result<Vec<u8>, 
     Ok(out)
 }
 
-/// Decodes bytes of [`encode`], checking them against `config_digest`.
-pub fn decode<T: DeserializeOwned>(config_digest: u64, bytes: &[u8]) -> Result<T, SnapshotError> {
+/// Decodes bytes of [`encode`], checking them against `config_digest`. The
+/// payload may borrow from `bytes`: a `&str` field is read in place, where
+/// bincode would allocate a `String` at whatever length the bytes claim (up
+/// to the decoding limit).
+pub fn decode<'a, T: Deserialize<'a>>(
+    config_digest: u64,
+    bytes: &'a [u8],
+) -> Result<T, SnapshotError> {
     if bytes.len() < HEADER {
         return Err(SnapshotError::TooShort { len: bytes.len() });
     }
@@ -92,6 +137,9 @@ pub fn decode<T: DeserializeOwned>(config_digest: u64, bytes: &[u8]) -> Result<T
         });
     }
     let length = u64_at(20);
+    if length > MAX_PAYLOAD as u64 {
+        return Err(SnapshotError::TooLarge { length });
+    }
     let body = &bytes[HEADER..];
     if body.len() as u64 != length {
         return Err(SnapshotError::Length {
@@ -107,7 +155,7 @@ pub fn decode<T: DeserializeOwned>(config_digest: u64, bytes: &[u8]) -> Result<T
             expected: checksum,
         });
     }
-    let (payload, used) = bincode::serde::decode_from_slice(body, config())
+    let (payload, used) = bincode::serde::borrow_decode_from_slice(body, config())
         .map_err(|e| SnapshotError::Decode(e.to_string()))?;
     if used != body.len() {
         return Err(SnapshotError::Decode(format!(

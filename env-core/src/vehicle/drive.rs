@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use super::SIDES;
 use super::layout::{HULL_PITCH, Layout};
 use super::params::DriveParams;
+use crate::error::{self, ParamError};
 
 /// PI speed controller state (the same torque goes to both sprockets).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -15,6 +16,11 @@ pub struct SpeedController {
 }
 
 impl SpeedController {
+    /// Checks a restored controller: its integral must be finite.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        error::finite("drive.integral", self.integral)
+    }
+
     /// The torque per sprocket (N m, positive forward) for reference speed
     /// `v_ref` and hull speed `v` (m/s), with the sprockets turning at
     /// `sprocket_rate` relative to the hull (rad/s), after a time step `h` (s).

@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 use super::layout::{HULL_PITCH, HULL_ROLL, HULL_X, HULL_Z};
 use super::{SIDES, Vehicle, side_sign};
 use crate::Side;
+use crate::error::{self, ParamError};
 use crate::fastmath::sin_cos;
 use crate::hydraulics::{HydraulicState, Valve};
 use crate::road::Road;
@@ -40,6 +41,39 @@ impl Default for Inputs {
     }
 }
 
+impl Inputs {
+    /// Checks restored inputs: finite valves, and drive torques within
+    /// ±`max_torque` (N m), as the speed controller clips them.
+    pub fn validate(&self, max_torque: f64) -> Result<(), ParamError> {
+        for (s, valve) in self.valve.iter().enumerate() {
+            check_valve(&format!("inputs.valve[{s}]"), valve)?;
+        }
+        for (s, &torque) in self.drive_torque.iter().enumerate() {
+            let field = format!("inputs.drive_torque[{s}]");
+            error::finite(&field, torque)?;
+            if torque.abs() > max_torque {
+                return Err(error::out_of_range(
+                    &field,
+                    torque,
+                    format!("beyond the drive's ±{max_torque} N m"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Checks that a restored valve's spool command (m) is finite; any finite
+/// command is clipped to the valve's range.
+pub(crate) fn check_valve(field: &str, valve: &Valve) -> Result<(), ParamError> {
+    match *valve {
+        Valve::Open { spool_command } => {
+            error::finite(&format!("{field}.spool_command"), spool_command)
+        }
+        Valve::Locked => Ok(()),
+    }
+}
+
 /// Pairs close enough to touch, found from the state every few steps so that
 /// each force evaluation tests only those.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -50,6 +84,66 @@ pub struct Candidates {
     pub pins: [Vec<u16>; 2],
     /// Per side: shoes near the ground.
     pub ground_shoes: [Vec<u16>; 2],
+}
+
+impl Candidates {
+    /// Checks restored lists against a vehicle with `shoes` shoes a side:
+    /// every circle and shoe exists, and each list is strictly increasing,
+    /// as [`Candidates::refresh`] builds them (so none is longer than the
+    /// pairs there are, and none counts a contact twice).
+    pub fn validate(&self, shoes: usize) -> Result<(), ParamError> {
+        for (s, side) in ["left", "right"].into_iter().enumerate() {
+            let pairs = self.wheel_pairs[s]
+                .iter()
+                .map(|&(k, i)| (usize::from(k), usize::from(i)));
+            increasing(
+                &format!("candidates.wheel_pairs.{side}"),
+                pairs,
+                (CIRCLES, shoes),
+            )?;
+            for (name, list) in [
+                ("pins", &self.pins[s]),
+                ("ground_shoes", &self.ground_shoes[s]),
+            ] {
+                let shoes_only = list.iter().map(|&i| (0, usize::from(i)));
+                increasing(&format!("candidates.{name}.{side}"), shoes_only, (1, shoes))?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Checks that (circle, shoe) `items` are strictly increasing, with every
+/// circle below `circles` and every shoe below `shoes`.
+fn increasing(
+    field: &str,
+    items: impl Iterator<Item = (usize, usize)>,
+    (circles, shoes): (usize, usize),
+) -> Result<(), ParamError> {
+    let mut previous = None;
+    for (j, (k, i)) in items.enumerate() {
+        let reason = if k >= circles {
+            Some((k, format!("circle index beyond the {circles} circles")))
+        } else if i >= shoes {
+            Some((i, format!("shoe index beyond the {shoes} shoes a side")))
+        } else if previous.is_some_and(|p| p >= (k, i)) {
+            Some((
+                i,
+                "out of order: the list must be strictly increasing".into(),
+            ))
+        } else {
+            None
+        };
+        if let Some((value, reason)) = reason {
+            return Err(error::out_of_range(
+                &format!("{field}[{j}]"),
+                value as f64,
+                reason,
+            ));
+        }
+        previous = Some((k, i));
+    }
+    Ok(())
 }
 
 /// Fraction of the settling damping applied to the hull's x.

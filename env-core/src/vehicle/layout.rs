@@ -69,6 +69,19 @@ impl Layout {
     pub const fn spool(self, side: Side) -> usize {
         self.load_pressure(side) + 1
     }
+    /// Whether coordinate `k` of q is an angle (rad), not a position (m).
+    pub fn is_angle(self, k: usize) -> bool {
+        if k < HULL_DOF {
+            return k == HULL_PITCH || k == HULL_ROLL;
+        }
+        let (n, j) = (self.shoes, (k - HULL_DOF) % self.side_dof());
+        let arms = 3 * n;
+        let idler = arms + 3 * ROAD_WHEELS;
+        (2 * n..arms).contains(&j)
+            || (arms + 2 * ROAD_WHEELS..idler).contains(&j)
+            || j == idler + 2
+            || j == idler + 3
+    }
     /// A readable name for coordinate `i` of y, for error messages.
     pub fn name(self, i: usize) -> String {
         let nq = self.nq();
@@ -102,5 +115,20 @@ impl Layout {
             "sprocket angle".to_string()
         };
         format!("{side} {what}{rate}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn angles_are_the_coordinates_named_as_angles() {
+        let layout = Layout { shoes: 7 };
+        for k in 0..layout.nq() {
+            let name = layout.name(k);
+            let named = name.ends_with("angle") || name == "hull pitch" || name == "hull roll";
+            assert_eq!(layout.is_angle(k), named, "{k}: {name}");
+        }
     }
 }

@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use super::drive::SpeedController;
+use super::forces::check_valve;
 use super::layout::{HULL_PITCH, HULL_X};
 use super::measure::Measurements;
 use super::settle::{self, SettleError};
@@ -28,6 +29,9 @@ pub enum RunError {
     Settle(#[from] SettleError),
     #[error(transparent)]
     Sim(#[from] SimError),
+    /// A snapshot to resume failed [`RunSnapshot::validate`].
+    #[error("invalid snapshot: {0}")]
+    Snapshot(ParamError),
 }
 
 /// Everything of a [`Run`] that a continuation depends on, apart from the
@@ -38,6 +42,19 @@ pub struct RunSnapshot {
     drive: SpeedController,
     valve: [Valve; 2],
     inputs: Inputs,
+}
+
+impl RunSnapshot {
+    /// Checks the run's own part of a snapshot for `vehicle`: the speed
+    /// controller, the valves and the last inputs. [`Sim::resume`] checks
+    /// the simulation's.
+    pub fn validate(&self, vehicle: &Vehicle) -> Result<(), ParamError> {
+        self.drive.validate()?;
+        for (s, valve) in self.valve.iter().enumerate() {
+            check_valve(&format!("valve[{s}]"), valve)?;
+        }
+        self.inputs.validate(vehicle.params().drive.max_torque)
+    }
 }
 
 /// A scenario in progress.
@@ -92,12 +109,14 @@ impl Run {
         }
     }
 
-    /// Continues `snapshot`, taken from a run of `vehicle` on `scenario`.
+    /// Continues `snapshot`, taken from a run of `vehicle` on `scenario`;
+    /// refuses one that [`RunSnapshot::validate`] or [`Sim::resume`] does.
     pub fn resume(
         vehicle: Arc<Vehicle>,
         scenario: Scenario,
         snapshot: RunSnapshot,
     ) -> Result<Self, RunError> {
+        snapshot.validate(&vehicle).map_err(RunError::Snapshot)?;
         Ok(Self {
             sim: Sim::resume(vehicle, scenario.road.clone(), snapshot.sim)?,
             scenario,

@@ -1,0 +1,396 @@
+//! Crafted snapshots in `valve` mode: a valid mid-episode snapshot, mutated
+//! 1,000 ways and resealed (payload length and FNV-1a checksum rewritten, as
+//! anyone can: FNV is a checksum, not an authenticator), is either refused,
+//! leaving the env exactly as it was, or restored into a state that steps
+//! without a panic and without a non-finite observation, reward or info.
+//! `baselines/tests/snapshot_fuzz.rs` does the same for the controller
+//! modes.
+
+use std::ops::Range;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::time::{Duration, Instant};
+
+use env_core::env::{
+    ActionMode, Env, EnvConfig, EnvError, INFO_LEN, Randomisation, ResetOptions, ScenarioConfig,
+    info_columns,
+};
+use env_core::road::RoadClass;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// Magic, version, config digest, payload length, checksum.
+const HEADER: usize = 36;
+/// Agent steps taken after a restore that was accepted.
+const STEPS: usize = 3;
+const ACTION: [f32; 2] = [0.6, -0.8];
+/// A mutation that takes longer than this to restore and step fails.
+const SLOW: Duration = Duration::from_secs(2);
+
+/// FNV-1a, 64-bit, written from its public definition: what an attacker
+/// would use to reseal bytes.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+/// Rewrites the header's payload length and checksum to match the payload.
+fn reseal(bytes: &mut [u8]) {
+    let payload = bytes.len() - HEADER;
+    bytes[20..28].copy_from_slice(&(payload as u64).to_le_bytes());
+    let sum = fnv1a(&bytes[HEADER..]);
+    bytes[28..36].copy_from_slice(&sum.to_le_bytes());
+}
+
+/// Words that break numerical code: NaN, infinities, huge and tiny floats,
+/// negative zero, and integers that are huge as counts or lengths.
+const WORDS: [u64; 12] = [
+    0x7ff8_0000_0000_0000, // NaN
+    0x7ff0_0000_0000_0000, // +inf
+    0xfff0_0000_0000_0000, // −inf
+    0x7e37_e43c_8800_759c, // 1e300
+    0xfe37_e43c_8800_759c, // −1e300
+    0x8000_0000_0000_0000, // −0.0
+    0x7fef_ffff_ffff_ffff, // f64::MAX
+    0x0000_0000_0000_0001, // smallest subnormal
+    u64::MAX,
+    0x7fff_ffff_ffff_ffff,
+    1 << 40,
+    0xfc00_0000_0000_0000, // seven zero bytes, then 252: a u32 varint follows
+];
+
+/// The payload's three parts, by what they hold: the RNGs and the draw
+/// (JSON text, whose span is kept too), the physics state vector, and
+/// everything after it (clock, contact candidates, drive, valves,
+/// controller, counters, metrics). Found from the draw, whose bincode
+/// string starts with a u16 varint length (251, then u16 LE), as does the
+/// state vector after it.
+struct Sections {
+    head: Range<usize>,
+    draw: Range<usize>,
+    state: Range<usize>,
+    tail: Range<usize>,
+}
+
+fn sections(valid: &[u8]) -> Sections {
+    let u16_varint = |i: usize| {
+        assert_eq!(valid[i], 251, "a u16 varint at {i}");
+        usize::from(u16::from_le_bytes([valid[i + 1], valid[i + 2]]))
+    };
+    let start = valid
+        .windows(10)
+        .position(|w| w == b"{\"params\":")
+        .expect("the draw's JSON");
+    let draw = start..start + u16_varint(start - 3);
+    let state = draw.end + 3..draw.end + 3 + 8 * u16_varint(draw.end);
+    Sections {
+        head: HEADER..state.start,
+        tail: state.end..valid.len(),
+        draw,
+        state,
+    }
+}
+
+/// One random mutation of `valid`'s payload (and now and then of its
+/// header), resealed; and what it was, for messages.
+fn mutate(valid: &[u8], parts: &Sections, rng: &mut ChaCha8Rng) -> (Vec<u8>, String) {
+    let mut b = valid.to_vec();
+    // Each part is hit as often as the others, whatever its size.
+    let part = [&parts.head, &parts.state, &parts.tail][rng.random_range(0..3)].clone();
+    let at = |rng: &mut ChaCha8Rng| rng.random_range(part.clone());
+    let what = match rng.random_range(0..10) {
+        0 => {
+            let n = rng.random_range(1..=8);
+            for _ in 0..n {
+                let i = at(rng);
+                b[i] ^= 1 << rng.random_range(0..8);
+            }
+            format!("{n} bit flips")
+        }
+        1 => {
+            let n = rng.random_range(1..=16);
+            let i = at(rng);
+            for k in i..(i + n).min(b.len()) {
+                b[k] = rng.random();
+            }
+            format!("{n} random bytes at {i}")
+        }
+        2 | 3 => {
+            // An f64 or integer special, 8-aligned in the payload or at any
+            // offset (bincode packs fields without alignment).
+            let word = WORDS[rng.random_range(0..WORDS.len())];
+            let mut i = at(rng).min(b.len() - 8);
+            if rng.random() {
+                i -= (i - HEADER) % 8;
+            }
+            b[i..i + 8].copy_from_slice(&word.to_le_bytes());
+            format!("word {word:#018x} at {i}")
+        }
+        4 => {
+            let keep = at(rng);
+            b.truncate(keep);
+            format!("truncated to {keep} bytes")
+        }
+        5 => {
+            let n = rng.random_range(1..=64);
+            b.extend((0..n).map(|_| rng.random::<u8>()));
+            format!("{n} bytes appended")
+        }
+        6 => {
+            let from = at(rng);
+            let n = rng.random_range(1..=64).min(b.len() - from);
+            let to = at(rng);
+            let range: Vec<u8> = b[from..from + n].to_vec();
+            b.splice(to..to, range);
+            format!("{n} bytes from {from} duplicated at {to}")
+        }
+        7 => {
+            // A digit of the episode's draw (JSON text) changed to another:
+            // the mutation most likely to still parse.
+            let digits: Vec<usize> = parts
+                .draw
+                .clone()
+                .filter(|&i| b[i].is_ascii_digit())
+                .collect();
+            let i = digits[rng.random_range(0..digits.len())];
+            b[i] = b'0' + rng.random_range(0..10u8);
+            format!("draw digit at {i} set to {}", b[i] as char)
+        }
+        8 => {
+            // The draw's or the state vector's length, a u16 varint, forged
+            // into a u64 one claiming far more bytes than there are.
+            let at = [parts.draw.start - 3, parts.state.start - 3][rng.random_range(0..2)];
+            let claim = [1u64 << 32, 1 << 40, 1 << 62, u64::MAX][rng.random_range(0..4)];
+            let forged: Vec<u8> = [253].into_iter().chain(claim.to_le_bytes()).collect();
+            b.splice(at..at + 3, forged);
+            format!("length at {at} forged to {claim}")
+        }
+        _ => {
+            let i = rng.random_range(0..20);
+            b[i] = rng.random();
+            format!("header byte {i} randomised")
+        }
+    };
+    reseal(&mut b);
+    (b, what)
+}
+
+/// The bits of a few steps from `env`'s state: observations, rewards and
+/// infos.
+fn continuation(env: &mut Env) -> Vec<u64> {
+    let mut out = Vec::new();
+    let mut info = [0.0; INFO_LEN];
+    for _ in 0..STEPS {
+        let (obs, t) = env.step(&ACTION).expect("the valid state steps");
+        out.extend(obs.iter().map(|o| u64::from(o.to_bits())));
+        out.push(t.reward.to_bits());
+        t.info.write(&mut info);
+        out.extend(info.iter().map(|v| v.to_bits()));
+        if t.terminated || t.truncated {
+            break;
+        }
+    }
+    out
+}
+
+/// Info columns that may be NaN ("not measurable"), never infinite.
+fn may_be_nan(column: &str) -> bool {
+    [
+        "envelope_error",
+        "theta_ref",
+        "span_tension",
+        "lower_tension",
+    ]
+    .iter()
+    .any(|p| column.starts_with(p))
+}
+
+/// Steps a restored env; `Err` says what was non-finite.
+fn step_cleanly(env: &mut Env, columns: &[String]) -> Result<(), String> {
+    let mut info = [0.0; INFO_LEN];
+    for k in 0..STEPS {
+        let (obs, t) = match env.step(&ACTION) {
+            Ok(r) => r,
+            // A finished (or never started) episode is a state too.
+            Err(EnvError::EpisodeOver | EnvError::NotReset) => return Ok(()),
+            Err(e) => return Err(format!("step {k}: {e}")),
+        };
+        if let Some(i) = obs.iter().position(|o| !o.is_finite()) {
+            return Err(format!("step {k}: observation[{i}] = {}", obs[i]));
+        }
+        if !t.reward.is_finite() {
+            return Err(format!("step {k}: reward = {}", t.reward));
+        }
+        t.info.write(&mut info);
+        for (v, name) in info.iter().zip(columns) {
+            if v.is_infinite() || (v.is_nan() && !may_be_nan(name)) {
+                return Err(format!("step {k}: info.{name} = {v}"));
+            }
+        }
+        if let Some(m) = &t.episode_metrics
+            && let Some(v) = m.iter().find(|v| v.is_infinite())
+        {
+            return Err(format!("step {k}: an episode metric = {v}"));
+        }
+        if t.terminated || t.truncated {
+            return Ok(());
+        }
+    }
+    Ok(())
+}
+
+#[derive(Default)]
+struct Tally {
+    refused: usize,
+    accepted: usize,
+    failures: Vec<String>,
+    slowest: (Duration, String),
+}
+
+/// Applies `count` mutations to a snapshot of `config`'s episode after
+/// `warmup` agent steps.
+fn fuzz(name: &str, config: EnvConfig, warmup: usize, count: usize, seed: u64, tally: &mut Tally) {
+    let begin = Instant::now();
+    let columns: Vec<String> = info_columns().into_iter().map(|(n, _)| n).collect();
+    let mut source = Env::valve_mode(config.clone()).unwrap();
+    source.reset(Some(seed), &ResetOptions::default()).unwrap();
+    for k in 0..warmup {
+        let a = if k % 2 == 0 { ACTION } else { [-0.3, 0.4] };
+        source.step(&a).unwrap();
+    }
+    let valid = source.snapshot().unwrap();
+    let mut env = Env::valve_mode(config).unwrap();
+    env.restore(&valid).unwrap();
+    assert_eq!(env.snapshot().unwrap(), valid, "{name}: restore round trip");
+    let reference = continuation(&mut env);
+    env.restore(&valid).unwrap();
+
+    let parts = sections(&valid);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    for i in 0..count {
+        let (bytes, what) = mutate(&valid, &parts, &mut rng);
+        let label = format!("{name} #{i} ({what})");
+        let start = Instant::now();
+        // Panics are caught only to list every failing mutation at once.
+        let outcome = catch_unwind(AssertUnwindSafe(|| match env.restore(&bytes) {
+            Err(_) => {
+                // Refused: nothing changed, down to the bits.
+                if env.snapshot().unwrap() != valid {
+                    return Outcome::Failed("refused, but the env changed".into());
+                }
+                if i % 16 == 0 {
+                    let same = continuation(&mut env) == reference;
+                    env.restore(&valid).unwrap();
+                    if !same {
+                        return Outcome::Failed("refused, but the env steps differently".into());
+                    }
+                }
+                Outcome::Refused
+            }
+            Ok(()) => match step_cleanly(&mut env, &columns) {
+                Ok(()) => Outcome::Accepted,
+                Err(e) => Outcome::Failed(e),
+            },
+        }));
+        let took = start.elapsed();
+        let refused = matches!(outcome, Ok(Outcome::Refused));
+        match outcome {
+            Ok(Outcome::Refused) => tally.refused += 1,
+            Ok(Outcome::Accepted) => tally.accepted += 1,
+            Ok(Outcome::Failed(e)) => tally.failures.push(format!("non-finite: {label}: {e}")),
+            Err(panic) => {
+                let message = panic
+                    .downcast_ref::<String>()
+                    .cloned()
+                    .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
+                    .unwrap_or_default();
+                tally.failures.push(format!("panic: {label}: {message}"));
+            }
+        }
+        // Far beyond the few milliseconds a restore and three agent steps
+        // take: a snapshot must not be able to ask for long work.
+        if took > SLOW {
+            tally.failures.push(format!("slow: {label}: {took:?}"));
+        }
+        if took > tally.slowest.0 {
+            tally.slowest = (took, label);
+        }
+        // A refusal left the env as it was (checked above).
+        if !refused {
+            env.restore(&valid).unwrap();
+        }
+    }
+    println!("{name}: {:?}", begin.elapsed());
+}
+
+enum Outcome {
+    Refused,
+    Accepted,
+    Failed(String),
+}
+
+#[test]
+fn resealed_mutations_of_a_snapshot_are_refused_or_step_cleanly() {
+    let start = Instant::now();
+    let base = EnvConfig {
+        action_mode: ActionMode::Valve,
+        ..EnvConfig::default()
+    };
+    let flat = EnvConfig {
+        scenario: ScenarioConfig::Flat {
+            speed_kmh: 20.0,
+            duration: 2.0,
+        },
+        ..base.clone()
+    };
+    // Noise, every optional feature, the action filter and randomisation:
+    // every field a snapshot carries is in play.
+    let mut obstacles = EnvConfig {
+        scenario: ScenarioConfig::Obstacles {
+            speed_kmh: 30.0,
+            duration: 10.0,
+        },
+        action_time_constant: 0.02,
+        randomisation: Randomisation {
+            flow_gain: [0.8, 1.2],
+            bulk_modulus: [0.7, 1.3],
+            hull_mass: [0.95, 1.05],
+            slack: [0.0, 0.01],
+            ..Randomisation::default()
+        },
+        ..base.clone()
+    };
+    obstacles.observation.noise_std = 0.05;
+    obstacles.observation.road_preview = true;
+    obstacles.observation.privileged = true;
+    let iso = EnvConfig {
+        scenario: ScenarioConfig::Iso8608 {
+            class: RoadClass::D,
+            speed_kmh: 20.0,
+            length: 20.0,
+        },
+        ..base
+    };
+    let mut tally = Tally::default();
+    // Odd warm-ups: the snapshot falls between contact-candidate refreshes
+    // (every 40 physics steps), so the first step uses the snapshot's
+    // candidates rather than fresh ones.
+    fuzz("flat", flat, 21, 333, 1, &mut tally);
+    fuzz("obstacles", obstacles, 31, 334, 2, &mut tally);
+    fuzz("iso8608", iso, 21, 333, 3, &mut tally);
+    println!(
+        "{} refused, {} accepted, {} failed; slowest {:?} ({}); total {:?}",
+        tally.refused,
+        tally.accepted,
+        tally.failures.len(),
+        tally.slowest.0,
+        tally.slowest.1,
+        start.elapsed()
+    );
+    assert!(
+        tally.failures.is_empty(),
+        "{} of 1000 mutations failed:\n{}",
+        tally.failures.len(),
+        tally.failures.join("\n")
+    );
+}
