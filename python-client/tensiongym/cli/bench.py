@@ -31,6 +31,7 @@ import numpy as np
 
 from ..launcher import find_binary
 from . import scenarios
+from .requires import require
 
 CONTROLLERS = ("envelope-pid", "envelope-pid-paper", "locked", "huh", "link")
 PID_VIA_SERVER = "envelope-pid (server)"
@@ -279,6 +280,7 @@ def figures(out: Path, series: dict[tuple[str, str], dict[str, np.ndarray]], agg
 
 
 def run(args: argparse.Namespace) -> int:
+    require("bench", "matplotlib", *(("stable_baselines3",) if args.policy else ()))
     seeds = scenarios.parse_seeds(args.seeds)
     names = [s for s in args.scenarios.split(",") if s]
     if not names:

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from . import scenarios
+from .requires import require
 from .bench import predict_rows
 
 EVAL_SEED_BASE = 1_000_000
@@ -171,6 +172,7 @@ def _plot(out: Path) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    require("train", "stable_baselines3", "torch", "tensorboard", "tqdm", "rich", "matplotlib")
     config = _check(args)
     import torch
     from stable_baselines3 import PPO, SAC
