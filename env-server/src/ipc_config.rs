@@ -20,6 +20,9 @@ pub const CONFIG_VARIABLE: &str = "TENSIONGYM_IOX2_CONFIG";
 /// The config in file `path`, else in the file [`CONFIG_VARIABLE`] names,
 /// else iceoryx2's own.
 pub fn load(path: Option<&Path>) -> Result<Config, String> {
+    // iceoryx2 warns when it finds no config file of its own; say only
+    // what matters.
+    iceoryx2::prelude::set_log_level_from_env_or(iceoryx2::prelude::LogLevel::Error);
     let from_variable = std::env::var_os(CONFIG_VARIABLE).filter(|v| !v.is_empty());
     let Some(path) = path
         .map(Path::to_path_buf)

@@ -58,6 +58,13 @@ pub fn control(
     wake(responses);
 }
 
+/// Wakes the serving loop (a notification of its own request event).
+pub fn poke(requests: &Notifier<Ipc>) {
+    if let Err(e) = requests.notify() {
+        eprintln!("tensiongym-server: cannot wake the serving loop: {e:?}");
+    }
+}
+
 /// Notifies `P/response` that a reply went out.
 pub fn wake(responses: &Notifier<Ipc>) {
     if let Err(e) = responses.notify_with_custom_event_id(EventId::new(REPLY_EVENT)) {

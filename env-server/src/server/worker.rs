@@ -69,6 +69,8 @@ pub struct Setup {
     /// Woken by the batch's step event and by the serving loop.
     pub listener: Listener<Ipc>,
     pub responses: Arc<Notifier<Ipc>>,
+    /// Pokes the serving loop after a control reply (see [`Worker::answer`]).
+    pub poke: Arc<Notifier<Ipc>>,
     /// Set once the batch's memory and threads are freed, before the last
     /// reply, so the serving loop can give them to the next create.
     pub released: Arc<AtomicBool>,
@@ -106,7 +108,7 @@ fn run(setup: Setup, jobs: Receiver<Job>) {
         Ok(Err(e)) => Err(format!("create: {e}")),
         Err(panic) => Err(format!("create: internal error: {}", panic_text(&panic))),
     };
-    let responses = setup.responses.clone();
+    let (responses, poke) = (setup.responses.clone(), setup.poke.clone());
     let released = setup.released.clone();
     let (last, id, result) = match batch {
         Ok(batch) => {
@@ -135,6 +137,7 @@ fn run(setup: Setup, jobs: Receiver<Job>) {
     released.store(true, Ordering::Release);
     if let Some(request) = last {
         reply::control(request, id, result, &responses);
+        reply::poke(&poke);
     }
 }
 
@@ -193,12 +196,7 @@ impl Worker {
         match job {
             Job::Create(request) => {
                 let description = self.describe();
-                reply::control(
-                    request,
-                    id,
-                    Ok(Reply::Json(description)),
-                    &self.setup.responses,
-                );
+                self.answer(request, Ok(Reply::Json(description)));
             }
             // Handled by `serve`.
             Job::Close(_) => {}
@@ -222,9 +220,17 @@ impl Worker {
                         })
                     }
                 };
-                reply::control(request, id, result, &self.setup.responses);
+                self.answer(request, result);
             }
         }
+    }
+
+    /// Answers a control request, then pokes the serving loop: its client
+    /// may have sent the next request before this one was let go of,
+    /// which the loop could not receive then.
+    fn answer(&self, request: ControlActive, result: Result<Reply, String>) {
+        reply::control(request, self.setup.id, result, &self.setup.responses);
+        reply::poke(&self.setup.poke);
     }
 
     /// A control command on the batch.
