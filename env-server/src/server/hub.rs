@@ -14,6 +14,7 @@ use env_core::batch::AutoresetMode;
 use env_core::env::{EnvConfig, INFO_LEN};
 use env_core::metrics::metric_names;
 use iceoryx2::identifiers::{UniqueClientId, UniqueNodeId};
+use iceoryx2::port::ReceiveError;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::*;
 use serde::Deserialize;
@@ -82,6 +83,8 @@ pub struct Hub {
     control_service: ControlService,
     control: ControlServer,
     responses: Arc<Notifier<Ipc>>,
+    /// Notifies the serving loop's own request event (the workers' poke).
+    poke: Arc<Notifier<Ipc>>,
     batches: BTreeMap<u64, Hosted>,
     /// Closed or orphaned batches whose worker has not ended yet: they
     /// still hold threads.
@@ -99,6 +102,7 @@ impl Hub {
         control_service: ControlService,
         control: ControlServer,
         responses: Arc<Notifier<Ipc>>,
+        poke: Arc<Notifier<Ipc>>,
     ) -> Self {
         Self {
             settings,
@@ -106,6 +110,7 @@ impl Hub {
             control_service,
             control,
             responses,
+            poke,
             batches: BTreeMap::new(),
             closing: Vec::new(),
             next_id: 1,
@@ -119,6 +124,10 @@ impl Hub {
             match self.control.receive() {
                 Ok(Some(request)) => self.request(request),
                 Ok(None) => return,
+                // A client's next request came before the worker that
+                // answered its last one let go of it; the worker pokes
+                // this loop once it has.
+                Err(ReceiveError::ExceedsMaxBorrows) => return,
                 Err(e) => {
                     let quiet = self
                         .receive_error_logged
@@ -305,6 +314,7 @@ impl Hub {
                 step_server,
                 listener,
                 responses: self.responses.clone(),
+                poke: self.poke.clone(),
                 released: Arc::new(AtomicBool::new(false)),
                 spin: self.settings.spin,
                 transport_only: self.settings.transport_only,
@@ -416,6 +426,7 @@ impl Hub {
     /// heartbeat.
     pub fn housekeep(&mut self) {
         self.node.try_cleanup_dead_nodes();
+        super::remains::remove_dead_remains(&self.node);
         let mut live = Vec::new();
         self.control_service
             .dynamic_config()

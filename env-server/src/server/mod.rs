@@ -16,6 +16,7 @@
 
 mod hub;
 pub mod limits;
+mod remains;
 mod reply;
 mod root;
 mod signals;
@@ -117,6 +118,15 @@ pub fn run(settings: Settings) -> anyhow::Result<()> {
         .listener_builder()
         .create()
         .map_err(|e| anyhow!("cannot listen for requests: {e:?}"))?;
+    // The batches' workers poke the serving loop with it once they let go
+    // of a client's request, so that the client's next one, which may have
+    // come before, is received at once.
+    let poke = Arc::new(
+        requests
+            .notifier_builder()
+            .create()
+            .map_err(|e| anyhow!("cannot notify the serving loop: {e:?}"))?,
+    );
     let responses = node
         .service_builder(&service_name(protocol::response_event(&name))?)
         .event()
@@ -170,7 +180,7 @@ pub fn run(settings: Settings) -> anyhow::Result<()> {
         .map_err(|e| anyhow!("cannot attach the housekeeping tick: {e:?}"))?;
     eprintln!("tensiongym-server: serving {name:?} (protocol {PROTOCOL_VERSION})");
     let parent_pid = settings.parent_pid;
-    let mut hub = hub::Hub::new(settings, node, control_service, control, notifier);
+    let mut hub = hub::Hub::new(settings, node, control_service, control, notifier, poke);
     let mut orphaned = false;
     loop {
         let result = waitset.wait_and_process(|id| {
