@@ -413,6 +413,13 @@ impl Iso8608 {
         (self.length / self.dx).floor() as usize + 1
     }
 
+    /// The points of each side's table, lead-in included, as a float (a
+    /// length not yet validated may give any number): what memory a road
+    /// of this spec takes, known before it is built.
+    pub fn table_points(&self) -> f64 {
+        (self.lead_in / self.dx).round() + (self.length / self.dx).floor() + 1.0
+    }
+
     /// The FFT's grid (M, q), with Δn = q / (M dx) (see [`Iso8608`]), as
     /// floats: M may be past any limit before [`Iso8608::validate`] has
     /// checked it.
@@ -671,10 +678,15 @@ impl ObstacleCourse {
             .fold(0.0, f64::max)
     }
 
+    /// The points of each side's table.
+    pub fn table_points(&self) -> f64 {
+        (self.length() / self.dx).ceil() + 1.0
+    }
+
     /// Builds the road.
     pub fn build(&self) -> Result<Road, ParamError> {
         self.validate()?;
-        let points = (self.length() / self.dx).ceil() as usize + 1;
+        let points = self.table_points() as usize;
         let heights: Vec<f64> = (0..points)
             .map(|i| self.height_at(i as f64 * self.dx))
             .collect();

@@ -118,7 +118,42 @@ impl Scenario {
     }
 }
 
+/// The ISO 8608 road of a scenario with `length` m of roughness driven on
+/// `schedule`: it reaches speed on the flat, then 10 m more before the
+/// front wheel (about 4 m ahead of the centre of mass) meets roughness.
+fn iso_road(class: RoadClass, schedule: SpeedSchedule, length: f64) -> Iso8608 {
+    Iso8608 {
+        class,
+        length: length + 10.0,
+        lead_in: (START_X + schedule.run_up() + 15.0).ceil(),
+        fade_in: 5.0,
+        ..Iso8608::default()
+    }
+}
+
 impl ScenarioSpec {
+    /// The points of each side of the road table [`ScenarioSpec::build`]
+    /// makes, known without building it (as a float: unvalidated fields
+    /// may give any number).
+    pub fn road_points(&self) -> f64 {
+        match self {
+            ScenarioSpec::Flat { .. } => 2.0,
+            ScenarioSpec::Obstacles { .. } => ObstacleCourse::default().table_points(),
+            &ScenarioSpec::Iso8608 {
+                class,
+                speed_kmh,
+                length,
+                ..
+            } => {
+                let schedule = SpeedSchedule {
+                    target: speed_kmh / 3.6,
+                    acceleration: ACCELERATION,
+                };
+                iso_road(class, schedule, length).table_points()
+            }
+        }
+    }
+
     /// The paper's obstacle scenario.
     pub fn obstacles() -> Self {
         ScenarioSpec::Obstacles {
@@ -201,16 +236,8 @@ impl ScenarioSpec {
                 let (class, speed_kmh, length, seed) = (*class, *speed_kmh, *length, *seed);
                 let schedule = speed(speed_kmh)?;
                 error::positive("scenario.length", length)?;
-                // Reach speed on the flat, then 10 m more before the front
-                // wheel (about 4 m ahead of the centre of mass) meets roughness.
-                let lead_in = (START_X + schedule.run_up() + 15.0).ceil();
-                let spec = Iso8608 {
-                    class,
-                    length: length + 10.0,
-                    lead_in,
-                    fade_in: 5.0,
-                    ..Iso8608::default()
-                };
+                let spec = iso_road(class, schedule, length);
+                let lead_in = spec.lead_in;
                 let end_x = lead_in + length;
                 let mut road = spec.build(seed)?;
                 let placed: Vec<Bump> = bumps

@@ -462,3 +462,28 @@ fn bumps_add_onto_a_random_road_from_the_rough_section_start() {
             .contains("bump.base = 0")
     );
 }
+
+#[test]
+fn a_scenarios_road_points_are_those_of_the_road_it_builds() {
+    use env_core::scenario::ScenarioSpec;
+    for spec in [
+        ScenarioSpec::obstacles(),
+        ScenarioSpec::class_d(10.0, 3),
+        ScenarioSpec::class_d(40.0, 4),
+        ScenarioSpec::Iso8608 {
+            class: RoadClass::B,
+            speed_kmh: 80.0,
+            length: 33.3,
+            seed: 1,
+            bumps: Vec::new(),
+        },
+        ScenarioSpec::Flat {
+            speed_kmh: 20.0,
+            duration: 5.0,
+        },
+    ] {
+        let road = spec.build().unwrap().road;
+        assert_eq!(road.left.heights().len() as f64, spec.road_points(), "{spec:?}");
+        assert_eq!(road.right.heights().len(), road.left.heights().len());
+    }
+}

@@ -145,3 +145,29 @@ fn bodies_renders_and_error_texts_are_bounded() {
     drop(c);
     assert!(server.interrupt().success());
 }
+
+#[test]
+fn the_memory_of_a_clients_roads_is_bounded() {
+    let name = unique("lim-roads");
+    let server = Server::start(&name);
+    let c = connect(&name);
+    let long = |num_envs: usize| {
+        c.call(
+            Command::Create,
+            0,
+            &json!({
+                "config": {"action_mode": "valve",
+                           "scenario": {"kind": "iso8608", "class": "D", "speed_kmh": 20, "length": 10000}},
+                "num_envs": num_envs, "threads": 1,
+            }),
+        )
+    };
+    // 10 km roads: about 8 MiB an env.
+    let e = refusal(long(1024));
+    assert!(e.contains("at most 1024 MiB"), "{e}");
+    long(100).unwrap();
+    let e = refusal(long(100));
+    assert!(e.contains("this client's up to"), "{e}");
+    drop(c);
+    assert!(server.interrupt().success());
+}

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{self, ParamError};
 use crate::params::{LoadError, VehicleParams};
 use crate::road::RoadClass;
-use crate::scenario::MAX_SPEED_KMH;
+use crate::scenario::{MAX_SPEED_KMH, ScenarioSpec};
 
 /// How the agent's action `[left, right]` ∈ [−1, 1]² drives the tensioners.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
@@ -344,6 +344,32 @@ fn range(field: &str, r: [f64; 2], min: f64) -> Result<(), ParamError> {
 }
 
 impl EnvConfig {
+    /// The most points of each side of an episode's road table (the road of
+    /// the highest speed has the longest lead-in), known before any road is
+    /// built: a server bounds the memory of a batch's roads by it. A float,
+    /// as an unvalidated length may give any number.
+    pub fn road_points(&self) -> f64 {
+        let iso = |class, speed_kmh, length| ScenarioSpec::Iso8608 {
+            class,
+            speed_kmh,
+            length,
+            seed: 0,
+            bumps: Vec::new(),
+        };
+        match &self.scenario {
+            ScenarioConfig::Flat { .. } => 2.0,
+            ScenarioConfig::Obstacles { .. } => ScenarioSpec::obstacles().road_points(),
+            &ScenarioConfig::Iso8608 {
+                class,
+                speed_kmh,
+                length,
+            } => iso(class, speed_kmh, length).road_points(),
+            ScenarioConfig::Train(mix) => {
+                iso(RoadClass::D, mix.speed_kmh[1], mix.length).road_points()
+            }
+        }
+    }
+
     /// Checks every field (the vehicle's too).
     pub fn validate(&self) -> Result<(), ParamError> {
         self.vehicle.validate()?;

@@ -20,7 +20,7 @@ use iceoryx2::prelude::*;
 use serde::Deserialize;
 use serde_json::{Value, json};
 
-use super::limits::{MAX_BATCHES_PER_CLIENT, MAX_BODY_BYTES};
+use super::limits::{MAX_BATCHES_PER_CLIENT, MAX_BODY_BYTES, MAX_ROAD_BYTES_PER_CLIENT};
 use super::reply::{self, Reply};
 use super::worker::{self, Job, Setup, StepNames};
 use super::{ControlActive, ControlServer, ControlService, Ipc, Settings, untrusted};
@@ -33,6 +33,8 @@ struct Hosted {
     /// after it), so is the batch.
     owner: UniqueClientId,
     envs: usize,
+    /// The most its envs' roads take (bytes).
+    road_bytes: f64,
     threads: usize,
     jobs: Sender<Job>,
     /// Notifies the batch's step event, which its worker sleeps on.
@@ -211,12 +213,11 @@ impl Hub {
 
     fn create(&mut self, request: ControlActive, origin: UniqueClientId, body: &[u8]) {
         self.prune();
-        let (setup, threads) = match self.prepare(origin, body) {
+        let (setup, road_bytes) = match self.prepare(origin, body) {
             Ok(prepared) => prepared,
             Err(message) => return reply::control(request, 0, Err(message), &self.responses),
         };
-        let id = setup.id;
-        let envs = setup.num_envs;
+        let (id, envs, threads) = (setup.id, setup.num_envs, setup.threads);
         let released = setup.released.clone();
         let (jobs, receive) = mpsc::channel();
         let wake = match self.wake_notifier(&setup.names.event) {
@@ -234,6 +235,7 @@ impl Hub {
         let hosted = Hosted {
             owner: origin,
             envs,
+            road_bytes,
             threads,
             jobs,
             wake,
@@ -245,8 +247,9 @@ impl Hub {
     }
 
     /// Checks a create request against the limits and sets up the batch's
-    /// services; its worker builds the batch itself.
-    fn prepare(&self, origin: UniqueClientId, body: &[u8]) -> Result<(Setup, usize), String> {
+    /// services (its worker builds the batch itself); with the most its
+    /// roads take (bytes).
+    fn prepare(&self, origin: UniqueClientId, body: &[u8]) -> Result<(Setup, f64), String> {
         let limits = self.settings.limits;
         let create: CreateBody = serde_json::from_slice(if body.is_empty() { b"{}" } else { body })
             .map_err(|e| format!("create: {e}"))?;
@@ -256,11 +259,9 @@ impl Hub {
                 create.num_envs, limits.max_envs
             ));
         }
-        let (held_batches, held_envs) = self
-            .batches
-            .values()
-            .filter(|h| h.owner == origin)
-            .fold((0, 0), |(b, e), h| (b + 1, e + h.envs));
+        let held: Vec<&Hosted> = self.batches.values().filter(|h| h.owner == origin).collect();
+        let held_batches = held.len();
+        let held_envs: usize = held.iter().map(|h| h.envs).sum();
         if held_batches >= MAX_BATCHES_PER_CLIENT {
             return Err(format!(
                 "create: this client holds {held_batches} batches, the most a client may; close one first"
@@ -282,6 +283,20 @@ impl Hub {
         };
         let config =
             EnvConfig::from_json(&config_text).map_err(|e| format!("create: config: {e}"))?;
+        // Each env holds its episode's road: two sides of f64 heights.
+        let road_bytes = config.road_points() * 16.0 * create.num_envs as f64;
+        let held_road: f64 = held.iter().map(|h| h.road_bytes).sum();
+        if held_road + road_bytes > MAX_ROAD_BYTES_PER_CLIENT {
+            return Err(format!(
+                "create: the roads of {} envs of this config take up to {:.0} MiB, and this \
+                 client's up to {:.0} MiB; a client's may take at most {:.0} MiB (shorter \
+                 roads or fewer envs)",
+                create.num_envs,
+                road_bytes / 1048576.0,
+                (held_road + road_bytes) / 1048576.0,
+                MAX_ROAD_BYTES_PER_CLIENT / 1048576.0
+            ));
+        }
         let owner_node = self
             .node_of(origin)
             .ok_or("create: the requesting client is not connected")?;
@@ -319,7 +334,7 @@ impl Hub {
                 spin: self.settings.spin,
                 transport_only: self.settings.transport_only,
             },
-            threads,
+            road_bytes,
         ))
     }
 

@@ -17,6 +17,12 @@ pub const MAX_RENDER_SIDE: u32 = 2048;
 /// reply sent, so this also bounds the control service's shared memory.
 pub const MAX_RENDER_PIXELS: u64 = 1 << 21;
 
+/// Most memory the road tables of one client's envs may take (bytes):
+/// each env holds its episode's road, two sides of 8-byte heights, up to
+/// `EnvConfig::road_points` each. 4096 envs of the paper's 200 m class-D
+/// roads take about 0.7 GiB.
+pub const MAX_ROAD_BYTES_PER_CLIENT: f64 = 1024.0 * 1024.0 * 1024.0;
+
 /// Most batches one client may hold at once.
 pub const MAX_BATCHES_PER_CLIENT: usize = 16;
 
@@ -51,6 +57,7 @@ impl Limits {
             "max_envs_per_client": self.max_envs,
             "max_threads": self.max_threads,
             "max_batches_per_client": MAX_BATCHES_PER_CLIENT,
+            "max_road_bytes_per_client": MAX_ROAD_BYTES_PER_CLIENT,
             "max_body_bytes": MAX_BODY_BYTES,
             "max_render_side": MAX_RENDER_SIDE,
             "max_render_pixels": MAX_RENDER_PIXELS,
