@@ -39,6 +39,17 @@ pub mod vehicle;
 pub use error::ParamError;
 pub use params::VehicleParams;
 
+/// The model's version: bumped by every change that moves a result (the
+/// README says which figures moved, and by how much). Servers report it in
+/// their handshake and every batch description.
+///
+/// - 1: the model up to issue 8.
+/// - 2: ISO 8608 roads by one FFT (issue 16): the band width is adjusted
+///   by at most 1/(2M) so that the harmonic sum is a DFT; the paper's 200 m
+///   class-D roads move by 0.13–0.21 % of their RMS height, 1 km roads not
+///   at all.
+pub const MODEL_VERSION: u32 = 2;
+
 use serde::{Deserialize, Serialize};
 
 /// A track system: left or right of the hull.

@@ -179,6 +179,8 @@ class Connection:
                 f"this client {protocol.PROTOCOL_VERSION}: install matching versions"
             )
         self.server_version = hello.get("server_version")
+        self.model_version = hello.get("model_version")
+        self.limits: dict[str, Any] = hello.get("limits", {})
 
     def _check_open(self) -> None:
         if self._closed:

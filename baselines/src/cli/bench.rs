@@ -213,6 +213,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let rows = output::rows(&results);
     let aggregates = output::aggregates(&rows);
     let meta = json!({
+        "model_version": env_core::MODEL_VERSION,
         "controllers": controllers.iter().map(|c| c.name()).collect::<Vec<_>>(),
         "scenarios": scenarios.iter().map(|s| s.name()).collect::<Vec<_>>(),
         "seeds": seeds,

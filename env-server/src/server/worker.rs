@@ -480,6 +480,7 @@ impl Worker {
             .collect();
         json!({
             "batch": self.setup.id,
+            "model_version": env_core::MODEL_VERSION,
             "num_envs": batch.num_envs(),
             "threads": batch.threads(),
             "autoreset": batch.autoreset(),
