@@ -240,3 +240,63 @@ fn forged_lengths_in_step_requests_are_refused() {
     drop(c);
     assert!(server.interrupt().success());
 }
+
+/// A config file under `dir` whose iceoryx2 root is `dir/root/`.
+fn config_in(dir: &std::path::Path) -> std::path::PathBuf {
+    let file = dir.join("iceoryx2.toml");
+    let prefix = format!("tgroot{}_", std::process::id());
+    std::fs::write(
+        &file,
+        format!(
+            "[global]\nroot-path = \"{}/root/\"\nprefix = \"{prefix}\"\n",
+            dir.display()
+        ),
+    )
+    .unwrap();
+    file
+}
+
+#[test]
+fn a_root_that_others_may_write_to_is_refused() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = std::env::temp_dir().join(format!("tensiongym-root-{}", std::process::id()));
+    let root = dir.join("root");
+    std::fs::create_dir_all(root.join("services")).unwrap();
+    let config = config_in(&dir);
+    let start = || {
+        std::process::Command::new(env!("CARGO_BIN_EXE_tensiongym-server"))
+            .args(["--name", &unique("root"), "--iceoryx2-config"])
+            .arg(&config)
+            .output()
+            .unwrap()
+    };
+    for (folder, mode) in [(&root, 0o777), (&root.join("services"), 0o775)] {
+        std::fs::set_permissions(&root, std::fs::Permissions::from_mode(0o750)).unwrap();
+        std::fs::set_permissions(root.join("services"), std::fs::Permissions::from_mode(0o750))
+            .unwrap();
+        std::fs::set_permissions(folder, std::fs::Permissions::from_mode(mode)).unwrap();
+        let out = start();
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "started in a root of mode {mode:o}");
+        assert!(
+            e.contains("writable by others") && e.contains(&folder.display().to_string()),
+            "{e}"
+        );
+    }
+    // Someone else's root (only root can make one here).
+    // SAFETY: geteuid has no preconditions.
+    if unsafe { libc::geteuid() } == 0 {
+        std::fs::set_permissions(&root, std::fs::Permissions::from_mode(0o750)).unwrap();
+        std::fs::set_permissions(root.join("services"), std::fs::Permissions::from_mode(0o750))
+            .unwrap();
+        let chown = std::process::Command::new("chown")
+            .args(["65534", &root.display().to_string()])
+            .status()
+            .unwrap();
+        assert!(chown.success());
+        let out = start();
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && e.contains("belongs to user 65534"), "{e}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
