@@ -17,6 +17,7 @@ use iceoryx2::config::Config;
 /// exist yet; iceoryx2 creates the others with safe modes).
 pub fn check(config: &Config) -> Result<(), String> {
     let root = PathBuf::from(config.global.root_path().to_string());
+    // SAFETY: geteuid has no preconditions.
     let me = unsafe { libc::geteuid() };
     for dir in [root.clone(), root.join("nodes"), root.join("services")] {
         check_dir(&dir, me)?;

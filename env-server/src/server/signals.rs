@@ -36,6 +36,8 @@ impl StopFlag {
 pub fn block_in_this_thread() {
     // SIGSEGV and the like still kill the process: a synchronous fault is
     // delivered to the faulting thread whatever its mask.
+    // SAFETY: a zeroed sigset_t is a valid argument to sigfillset, and the
+    // mask change concerns this thread only.
     unsafe {
         let mut all: libc::sigset_t = std::mem::zeroed();
         libc::sigfillset(&mut all);
