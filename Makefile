@@ -7,7 +7,7 @@ PYTHON ?= python3
 VENV := .venv
 OUT := out
 
-.PHONY: demo test build lint rust-test py-test venv clean
+.PHONY: demo test build lint rust-test py-test venv clean chaos
 
 build:
 	$(CARGO) build --release --workspace
@@ -52,3 +52,10 @@ demo: build venv
 clean:
 	$(CARGO) clean
 	rm -rf $(VENV) $(OUT)
+
+# The long chaos run (python-client/benchmarks/chaos.py): 100 client kills,
+# 10,000 fuzzed requests, the cross-client matrix, a 600 s soak, failure
+# detection and file permissions, against servers of its own; about 12 min.
+chaos: build venv
+	mkdir -p $(OUT)
+	$(VENV)/bin/python python-client/benchmarks/chaos.py --out $(OUT)/chaos.json
