@@ -483,7 +483,11 @@ fn a_scenarios_road_points_are_those_of_the_road_it_builds() {
         },
     ] {
         let road = spec.build().unwrap().road;
-        assert_eq!(road.left.heights().len() as f64, spec.road_points(), "{spec:?}");
+        assert_eq!(
+            road.left.heights().len() as f64,
+            spec.road_points(),
+            "{spec:?}"
+        );
         assert_eq!(road.right.heights().len(), road.left.heights().len());
     }
 }

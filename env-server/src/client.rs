@@ -251,22 +251,28 @@ impl Connection {
         env: u32,
         bytes: &[u8],
     ) -> Result<(u32, u64, Vec<u8>), ClientError> {
+        let nonce: u32 = rand::random();
         let mut request = self.control.loan_slice_uninit(bytes.len()).map_err(ipc)?;
         *request.user_header_mut() = ControlRequest {
             version,
             command,
             batch,
             env,
-            reserved: 0,
+            nonce,
         };
         let pending = request.write_from_slice(bytes).send().map_err(ipc)?;
         self.notifier.notify().map_err(ipc)?;
         self.wait(
             || {
-                Ok(pending.receive().map_err(ipc)?.map(|response| {
+                while let Some(response) = pending.receive().map_err(ipc)? {
                     let h = *response.user_header();
-                    (h.status, h.batch, response.payload().to_vec())
-                }))
+                    // Not ours: a reply to a dead client whose place this
+                    // one took.
+                    if h.nonce == nonce {
+                        return Ok(Some((h.status, h.batch, response.payload().to_vec())));
+                    }
+                }
+                Ok(None)
             },
             || pending.is_connected() && pending.number_of_server_connections() > 0,
             || ClientError::ServerGone(self.name.clone()),

@@ -122,8 +122,11 @@ pub struct ControlRequest {
     pub batch: u64,
     /// The env of the batch it acts on (snapshot, restore, render).
     pub env: u32,
-    /// Reserved, 0.
-    pub reserved: u32,
+    /// The client's tag of this request, echoed in the response: a client
+    /// that finds another tag on a response drops it. (A reply to a client
+    /// that died can reach a new client that took its place and number its
+    /// requests alike.)
+    pub nonce: u32,
 }
 
 /// Header of a control response.
@@ -138,6 +141,10 @@ pub struct ControlResponse {
     pub status: u32,
     /// The batch (the new one, for create).
     pub batch: u64,
+    /// The request's [`ControlRequest::nonce`].
+    pub nonce: u32,
+    /// Reserved, 0.
+    pub reserved: u32,
 }
 
 /// Header of a step request; the payload is the actions, env-major.
@@ -304,12 +311,14 @@ pub fn describe() -> serde_json::Value {
                 ("command", offset_of!(ControlRequest, command), "u32"),
                 ("batch", offset_of!(ControlRequest, batch), "u64"),
                 ("env", offset_of!(ControlRequest, env), "u32"),
-                ("reserved", offset_of!(ControlRequest, reserved), "u32"),
+                ("nonce", offset_of!(ControlRequest, nonce), "u32"),
             ]),
             "ControlResponse": header("TensiongymControlResponse", size_of::<ControlResponse>(), vec![
                 ("version", offset_of!(ControlResponse, version), "u32"),
                 ("status", offset_of!(ControlResponse, status), "u32"),
                 ("batch", offset_of!(ControlResponse, batch), "u64"),
+                ("nonce", offset_of!(ControlResponse, nonce), "u32"),
+                ("reserved", offset_of!(ControlResponse, reserved), "u32"),
             ]),
             "StepRequest": header("TensiongymStepRequest", size_of::<StepRequest>(), vec![
                 ("version", offset_of!(StepRequest, version), "u32"),

@@ -38,7 +38,9 @@ fn every_command_of_a_foreign_client_is_refused_and_the_owner_steps_on() {
         .call(Command::Reset, batch, &json!({"seed": 5}))
         .unwrap();
     let mut local = twin(2);
-    local.reset(Some(5), &ResetOptions::default(), None).unwrap();
+    local
+        .reset(Some(5), &ResetOptions::default(), None)
+        .unwrap();
     let mut stepper = owner.stepper(&spec).unwrap();
     let snapshot = owner
         .call_bytes(Command::Snapshot, batch, 0, &[])
@@ -157,7 +159,9 @@ fn two_connections_of_one_process_do_not_share_batches() {
     let spec = create(&first, 1);
     let e = refusal(second.call(Command::Describe, id(&spec), &json!({})));
     assert!(e.contains("belongs to another client"), "{e}");
-    first.call(Command::Describe, id(&spec), &json!({})).unwrap();
+    first
+        .call(Command::Describe, id(&spec), &json!({}))
+        .unwrap();
     drop((first, second));
     assert!(server.interrupt().success());
 }

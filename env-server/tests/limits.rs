@@ -29,7 +29,10 @@ fn envs_and_batches_per_client_are_bounded() {
     let server = Server::start_with(&name, &["--max-envs", "8"]);
     let a = connect(&name);
     let e = refusal(create_with(&a, 9, 1));
-    assert!(e.contains("num_envs = 9") && e.contains("--max-envs"), "{e}");
+    assert!(
+        e.contains("num_envs = 9") && e.contains("--max-envs"),
+        "{e}"
+    );
     let first = create_with(&a, 5, 1).unwrap();
     let e = refusal(create_with(&a, 4, 1));
     assert!(e.contains("would give this client 9 envs"), "{e}");
@@ -63,7 +66,10 @@ fn physics_threads_are_bounded_in_total() {
     let server = Server::start_with(&name, &["--max-threads", "3"]);
     let a = connect(&name);
     let e = refusal(create_with(&a, 1, 4));
-    assert!(e.contains("threads = 4") && e.contains("--max-threads"), "{e}");
+    assert!(
+        e.contains("threads = 4") && e.contains("--max-threads"),
+        "{e}"
+    );
     let two = create_with(&a, 1, 2).unwrap();
     assert_eq!(two["threads"], 2);
     let b = connect(&name);

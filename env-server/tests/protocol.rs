@@ -17,18 +17,20 @@ fn headers_have_the_documented_layout() {
             offset_of!(ControlRequest, command),
             offset_of!(ControlRequest, batch),
             offset_of!(ControlRequest, env),
-            offset_of!(ControlRequest, reserved)
+            offset_of!(ControlRequest, nonce)
         ],
         [0, 4, 8, 16, 20]
     );
-    assert_eq!(size_of::<ControlResponse>(), 16);
+    assert_eq!(size_of::<ControlResponse>(), 24);
     assert_eq!(
         [
             offset_of!(ControlResponse, version),
             offset_of!(ControlResponse, status),
-            offset_of!(ControlResponse, batch)
+            offset_of!(ControlResponse, batch),
+            offset_of!(ControlResponse, nonce),
+            offset_of!(ControlResponse, reserved)
         ],
-        [0, 4, 8]
+        [0, 4, 8, 16, 20]
     );
     assert_eq!(size_of::<StepRequest>(), 24);
     assert_eq!(

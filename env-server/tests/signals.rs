@@ -62,7 +62,8 @@ fn a_busy_server_survives_every_other_signal_and_its_results_do_not_change() {
     let client = std::thread::spawn(move || {
         let c = connect(&client_name);
         let spec = create(&c, 2);
-        c.call(Command::Reset, id(&spec), &json!({"seed": 8})).unwrap();
+        c.call(Command::Reset, id(&spec), &json!({"seed": 8}))
+            .unwrap();
         let mut local = Batch::new(
             EnvConfig::from_json(&config().to_string()).unwrap(),
             Arc::new(NoControllers),
@@ -71,7 +72,9 @@ fn a_busy_server_survives_every_other_signal_and_its_results_do_not_change() {
             AutoresetMode::NextStep,
         )
         .unwrap();
-        local.reset(Some(8), &ResetOptions::default(), None).unwrap();
+        local
+            .reset(Some(8), &ResetOptions::default(), None)
+            .unwrap();
         let mut stepper = c.stepper(&spec).unwrap();
         let mut steps = 0u64;
         while !stop.load(Ordering::Relaxed) {
@@ -104,7 +107,9 @@ fn a_busy_server_survives_every_other_signal_and_its_results_do_not_change() {
         );
     }
     done.store(true, Ordering::Relaxed);
-    let steps = client.join().expect("the client stepped through the signals");
+    let steps = client
+        .join()
+        .expect("the client stepped through the signals");
     assert!(steps > 40, "{steps} steps");
     assert!(server.interrupt().success());
 }

@@ -33,7 +33,11 @@ fn forge_count(header: &RequestHeader, loaned: u64, forged: u64) {
         .step_by(8)
         .filter(|&o| u64::from_ne_bytes(bytes[o..o + 8].try_into().unwrap()) == loaned)
         .collect();
-    assert_eq!(at.len(), 1, "the count {loaned} is not unique in the header");
+    assert_eq!(
+        at.len(),
+        1,
+        "the count {loaned} is not unique in the header"
+    );
     // SAFETY: an aligned u64 inside the header, in writable shared memory
     // of this client; the server reads it only after `send`.
     unsafe { base.add(at[0]).cast::<u64>().write_volatile(forged) };
@@ -85,7 +89,7 @@ impl Raw {
             command: command as u32,
             batch,
             env: 0,
-            reserved: 0,
+            nonce: 0,
         };
         let request = request.write_from_slice(body);
         if let Some(forged) = forged {
@@ -158,7 +162,10 @@ fn forged_lengths_in_control_requests_are_refused() {
     let (status, reply) = raw.call(Command::Restore, own, &restore, None);
     assert_eq!(status, 1);
     let e = reply["error"].as_str().unwrap();
-    assert!(e.starts_with("restore: ") && e.contains("1099511627776"), "{e}");
+    assert!(
+        e.starts_with("restore: ") && e.contains("1099511627776"),
+        "{e}"
+    );
     stepper.step(&[0.1, 0.1]).unwrap();
     drop(stepper);
     drop((honest, raw));
@@ -231,7 +238,10 @@ fn forged_lengths_in_step_requests_are_refused() {
         let expected = if forged == 2048 {
             ["outside its shared memory", "never reset"]
         } else {
-            ["values; the batch takes 2048", "values; the batch takes 2048"]
+            [
+                "values; the batch takes 2048",
+                "values; the batch takes 2048",
+            ]
         };
         assert!(expected.iter().any(|e| message.contains(e)), "{message}");
     }
@@ -272,8 +282,11 @@ fn a_root_that_others_may_write_to_is_refused() {
     };
     for (folder, mode) in [(&root, 0o777), (&root.join("services"), 0o775)] {
         std::fs::set_permissions(&root, std::fs::Permissions::from_mode(0o750)).unwrap();
-        std::fs::set_permissions(root.join("services"), std::fs::Permissions::from_mode(0o750))
-            .unwrap();
+        std::fs::set_permissions(
+            root.join("services"),
+            std::fs::Permissions::from_mode(0o750),
+        )
+        .unwrap();
         std::fs::set_permissions(folder, std::fs::Permissions::from_mode(mode)).unwrap();
         let out = start();
         let e = String::from_utf8_lossy(&out.stderr);
@@ -287,8 +300,11 @@ fn a_root_that_others_may_write_to_is_refused() {
     // SAFETY: geteuid has no preconditions.
     if unsafe { libc::geteuid() } == 0 {
         std::fs::set_permissions(&root, std::fs::Permissions::from_mode(0o750)).unwrap();
-        std::fs::set_permissions(root.join("services"), std::fs::Permissions::from_mode(0o750))
-            .unwrap();
+        std::fs::set_permissions(
+            root.join("services"),
+            std::fs::Permissions::from_mode(0o750),
+        )
+        .unwrap();
         let chown = std::process::Command::new("chown")
             .args(["65534", &root.display().to_string()])
             .status()
@@ -296,7 +312,49 @@ fn a_root_that_others_may_write_to_is_refused() {
         assert!(chown.success());
         let out = start();
         let e = String::from_utf8_lossy(&out.stderr);
-        assert!(!out.status.success() && e.contains("belongs to user 65534"), "{e}");
+        assert!(
+            !out.status.success() && e.contains("belongs to user 65534"),
+            "{e}"
+        );
     }
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_client_that_never_reads_its_replies_stalls_nobody() {
+    let name = unique("unread");
+    let server = Server::start(&name);
+    let mut honest = connect(&name);
+    honest.set_timeout(Duration::from_secs(10));
+    let raw = Raw::open(&name);
+    // Requests whose replies nobody takes: each pending response is kept
+    // (so the reply has somewhere to go) and never read, or dropped at
+    // once (fire and forget), so replies pile up on the client's side.
+    let mut kept = Vec::new();
+    for k in 0..20 {
+        let mut request = raw.control.loan_slice_uninit(0).unwrap();
+        *request.user_header_mut() = ControlRequest {
+            version: PROTOCOL_VERSION,
+            command: Command::Handshake as u32,
+            batch: 0,
+            env: 0,
+            nonce: 0,
+        };
+        match request.write_from_slice(&[]).send() {
+            Ok(pending) if k % 2 == 0 => kept.push(pending),
+            Ok(_) => {}
+            Err(_) => {} // its own limits refuse it: fine
+        }
+        raw.notifier.notify().unwrap();
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    // Everyone else is served as before, and so is a new client.
+    let spec = create(&honest, 1);
+    honest
+        .call(Command::Reset, id(&spec), &json!({"seed": 1}))
+        .unwrap();
+    create(&connect(&name), 1);
+    drop(kept);
+    drop((honest, raw));
+    assert!(server.interrupt().success());
 }

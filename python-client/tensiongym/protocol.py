@@ -49,7 +49,7 @@ class ControlRequest(ctypes.Structure):
         ("command", ctypes.c_uint32),
         ("batch", ctypes.c_uint64),
         ("env", ctypes.c_uint32),
-        ("reserved", ctypes.c_uint32),
+        ("nonce", ctypes.c_uint32),
     ]
 
     @staticmethod
@@ -58,12 +58,16 @@ class ControlRequest(ctypes.Structure):
 
 
 class ControlResponse(ctypes.Structure):
-    """Header of a control response: status 0 done, 1 refused."""
+    """Header of a control response: status 0 done, 1 refused; ``nonce``
+    echoes the request's (a reply with another belongs to a dead client
+    whose place this one took, and is dropped)."""
 
     _fields_ = [
         ("version", ctypes.c_uint32),
         ("status", ctypes.c_uint32),
         ("batch", ctypes.c_uint64),
+        ("nonce", ctypes.c_uint32),
+        ("reserved", ctypes.c_uint32),
     ]
 
     @staticmethod

@@ -26,6 +26,7 @@ import gc
 import json
 import math
 import os
+import secrets
 import time
 from typing import Any
 
@@ -57,6 +58,16 @@ iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
 
 def _service(name: str) -> iox2.ServiceName:
     return iox2.ServiceName.new(name)
+
+
+def _take(pending: Any, accept: Any) -> Any:
+    """The next response to ``pending`` that ``accept`` (if any) takes;
+    ``None`` when there is none yet."""
+    while True:
+        response = pending.receive()
+        if response is None or accept is None or accept(response):
+            return response
+        response.delete()
 
 
 def _node() -> Any:
@@ -202,13 +213,15 @@ class Connection:
         header.command = command
         header.batch = batch
         header.env = env
-        header.reserved = 0
+        header.nonce = nonce = secrets.randbits(32)
         if raw:
             ctypes.memmove(request.payload_ptr, raw, len(raw))
         pending = request.assume_init().send()
         try:
             self._notifier.notify()
-            response = self._wait(pending)
+            # A reply with another nonce was meant for a dead client whose
+            # place this one took (its requests are numbered alike).
+            response = self._wait(pending, accept=lambda r: r.user_header().contents.nonce == nonce)
             try:
                 status = response.user_header().contents.status
                 n = response.header.number_of_elements
@@ -225,17 +238,18 @@ class Connection:
             raise ServerRefused(message)
         return reply
 
-    def _wait(self, pending: Any, batch: int | None = None) -> Any:
+    def _wait(self, pending: Any, batch: int | None = None, accept: Any = None) -> Any:
         """The response to ``pending`` (a step of ``batch``, or a control
-        request): spinning first, then blocking."""
+        request) that ``accept`` takes (others are dropped): spinning first,
+        then blocking."""
         started = time.monotonic()
         while time.monotonic() - started < self.spin:
-            response = pending.receive()
+            response = _take(pending, accept)
             if response is not None:
                 return response
         checked = heard = time.monotonic()
         while True:
-            response = pending.receive()
+            response = _take(pending, accept)
             if response is not None:
                 return response
             now = time.monotonic()

@@ -84,7 +84,13 @@ fn time_steps(c: &Connection, spec: &Value, steps: usize) -> anyhow::Result<Vec<
 }
 
 /// The loading client's requests, run until `stop`; how many it made.
-fn load(name: &str, kind: &str, args: &Args, stop: &AtomicBool, ready: &AtomicBool) -> anyhow::Result<u64> {
+fn load(
+    name: &str,
+    kind: &str,
+    args: &Args,
+    stop: &AtomicBool,
+    ready: &AtomicBool,
+) -> anyhow::Result<u64> {
     let mut c = Connection::open(name, Duration::from_secs(20))?;
     c.set_timeout(Duration::from_secs(600));
     let envs = if kind == "reset" { args.load_envs } else { 1 };
@@ -96,7 +102,9 @@ fn load(name: &str, kind: &str, args: &Args, stop: &AtomicBool, ready: &AtomicBo
     let batch = spec["batch"].as_u64().context("batch")?;
     c.call(Command::Reset, batch, &json!({"seed": 1}))?;
     let side = MAX_RENDER_SIDE.min((MAX_RENDER_PIXELS as f64).sqrt() as u32);
-    let size = json!({"width": side, "height": side}).to_string().into_bytes();
+    let size = json!({"width": side, "height": side})
+        .to_string()
+        .into_bytes();
     let body = vec![b' '; MAX_BODY_BYTES];
     ready.store(true, Ordering::Release);
     let mut count = 0;
@@ -120,7 +128,11 @@ fn load(name: &str, kind: &str, args: &Args, stop: &AtomicBool, ready: &AtomicBo
 }
 
 fn run(args: &Args) -> anyhow::Result<()> {
-    anyhow::ensure!(args.steps >= 20, "--steps = {} must be at least 20", args.steps);
+    anyhow::ensure!(
+        args.steps >= 20,
+        "--steps = {} must be at least 20",
+        args.steps
+    );
     let name = format!("tensiongym-isolation-{}", std::process::id());
     let binary = match &args.server {
         Some(path) => path.clone(),
@@ -138,21 +150,42 @@ fn run(args: &Args) -> anyhow::Result<()> {
         0,
         &json!({"config": config(), "num_envs": args.victim_envs, "threads": 1}),
     )?;
-    victim.call(Command::Reset, spec["batch"].as_u64().unwrap(), &json!({"seed": 2}))?;
+    victim.call(
+        Command::Reset,
+        spec["batch"].as_u64().unwrap(),
+        &json!({"seed": 2}),
+    )?;
     time_steps(&victim, &spec, args.steps / 5)?; // warm-up
     let median = |t: &[f64]| t[t.len() / 2];
     let p90 = |t: &[f64]| t[t.len() * 9 / 10];
     let idle = time_steps(&victim, &spec, args.steps)?;
-    println!("{:>8} {:>12} {:>12} {:>8} {:>10}", "load", "median µs", "p90 µs", "ratio", "requests");
-    println!("{:>8} {:>12.0} {:>12.0} {:>8.2} {:>10}", "idle", median(&idle), p90(&idle), 1.0, 0);
-    let mut rows = vec![json!({"load": "idle", "median_us": median(&idle), "p90_us": p90(&idle), "ratio": 1.0})];
+    println!(
+        "{:>8} {:>12} {:>12} {:>8} {:>10}",
+        "load", "median µs", "p90 µs", "ratio", "requests"
+    );
+    println!(
+        "{:>8} {:>12.0} {:>12.0} {:>8.2} {:>10}",
+        "idle",
+        median(&idle),
+        p90(&idle),
+        1.0,
+        0
+    );
+    let mut rows = vec![
+        json!({"load": "idle", "median_us": median(&idle), "p90_us": p90(&idle), "ratio": 1.0}),
+    ];
     for kind in ["reset", "render", "body"] {
         let stop = Arc::new(AtomicBool::new(false));
         let ready = Arc::new(AtomicBool::new(false));
         let made = Arc::new(AtomicU64::new(0));
         let loader = {
-            let (name, stop, ready, made) = (name.clone(), stop.clone(), ready.clone(), made.clone());
-            let args = Args { server: None, json: None, ..*args };
+            let (name, stop, ready, made) =
+                (name.clone(), stop.clone(), ready.clone(), made.clone());
+            let args = Args {
+                server: None,
+                json: None,
+                ..*args
+            };
             let kind = kind.to_string();
             std::thread::spawn(move || -> anyhow::Result<()> {
                 made.store(load(&name, &kind, &args, &stop, &ready)?, Ordering::Release);
@@ -161,14 +194,18 @@ fn run(args: &Args) -> anyhow::Result<()> {
         };
         while !ready.load(Ordering::Acquire) {
             if loader.is_finished() {
-                let outcome = loader.join().map_err(|_| anyhow!("the {kind} load panicked"))?;
+                let outcome = loader
+                    .join()
+                    .map_err(|_| anyhow!("the {kind} load panicked"))?;
                 return Err(anyhow!("the {kind} load failed to start: {outcome:?}"));
             }
             std::thread::sleep(Duration::from_millis(20));
         }
         let times = time_steps(&victim, &spec, args.steps)?;
         stop.store(true, Ordering::Release);
-        loader.join().map_err(|_| anyhow!("the {kind} load panicked"))??;
+        loader
+            .join()
+            .map_err(|_| anyhow!("the {kind} load panicked"))??;
         let ratio = median(&times) / median(&idle);
         let requests = made.load(Ordering::Acquire);
         println!(

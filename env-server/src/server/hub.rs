@@ -170,6 +170,7 @@ impl Hub {
                 let hello = json!({
                     "protocol_version": PROTOCOL_VERSION,
                     "server_version": env!("CARGO_PKG_VERSION"),
+                    "model_version": env_core::MODEL_VERSION,
                     "heartbeat_interval": protocol::HEARTBEAT_INTERVAL.as_secs_f64(),
                     "limits": self.settings.limits.describe(),
                 });
@@ -259,7 +260,11 @@ impl Hub {
                 create.num_envs, limits.max_envs
             ));
         }
-        let held: Vec<&Hosted> = self.batches.values().filter(|h| h.owner == origin).collect();
+        let held: Vec<&Hosted> = self
+            .batches
+            .values()
+            .filter(|h| h.owner == origin)
+            .collect();
         let held_batches = held.len();
         let held_envs: usize = held.iter().map(|h| h.envs).sum();
         if held_batches >= MAX_BATCHES_PER_CLIENT {

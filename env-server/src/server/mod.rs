@@ -91,6 +91,7 @@ pub fn run(settings: Settings) -> anyhow::Result<()> {
     // iceoryx2 warns that no config file was found; say only what matters.
     set_log_level_from_env_or(LogLevel::Error);
     root::check(&settings.iceoryx2).map_err(|e| anyhow!(e))?;
+    remains::watch_empty_objects(&settings.iceoryx2);
     let node = NodeBuilder::new()
         .name(&"tensiongym-server".try_into()?)
         .config(&settings.iceoryx2)

@@ -15,7 +15,12 @@
 //!   node's folder;
 //! - then a dead node without its `node.details`, which iceoryx2 cleans
 //!   with the *default* config (root `/tmp/iceoryx2/`, prefix `iox2_`)
-//!   instead of the one it was found under, so never.
+//!   instead of the one it was found under, so never;
+//! - a listener's event files (a socket `<root>/<prefix><listener id>.event`
+//!   and `/dev/shm/<prefix><hash>_<listener id>.event_mgmt`), made before
+//!   the listener is registered in its service: iceoryx2's cleanup removes
+//!   those of registered listeners only; and connections to a port killed
+//!   while it connected, which its peer never opened.
 //!
 //! [`remove_dead_remains`] removes those, and only those: the files named
 //! after iceoryx2's patterns under the node's own root, owned by this user,
@@ -31,13 +36,20 @@
 //! - none of whose files changed within the grace period (a node being
 //!   created is never touched);
 //! - and whose monitor files, if any, this process can write-lock (so
-//!   nobody holds them: neither a live owner nor another cleaner).
+//!   nobody holds them: neither a live owner nor another cleaner);
+//!
+//! and the files of ports (listeners' events, connections) of processes
+//! that are not running and have no node left (see [`remove_port_files`]);
+//! and, from a thread of its own, the empty shared-memory objects of killed
+//! processes, on which iceoryx2's cleanup would hang (see
+//! [`watch_empty_objects`]).
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::fs::{self, File, OpenOptions};
 use std::os::fd::AsRawFd;
 use std::os::unix::fs::{MetadataExt, OpenOptionsExt};
 use std::path::{Path, PathBuf};
+use std::sync::Once;
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use iceoryx2::config::Config;
@@ -58,24 +70,25 @@ const HALF_MADE: u32 = 0o600;
 const MONITOR_TAILS: [&str; 3] = ["", "_context", "_owner_lock"];
 
 /// Removes the remains of dead nodes under `node`'s root (see the module
-/// docs); the number of nodes and listeners whose remains were removed.
+/// docs); the number of nodes and ports whose remains were removed.
 /// Logs a line when it removes something.
 pub fn remove_dead_remains(node: &Node<Ipc>) -> usize {
+    watch_empty_objects(node.config());
     let removed = remove_older_than(node, GRACE);
     if removed.files > 0 {
         eprintln!(
-            "tensiongym-server: removed the remains of {} dead iceoryx2 node(s) and {} listener(s) ({} files)",
-            removed.nodes, removed.listeners, removed.files
+            "tensiongym-server: removed the remains of {} dead iceoryx2 node(s) and {} port(s) ({} files)",
+            removed.nodes, removed.ports, removed.files
         );
     }
-    removed.nodes + removed.listeners
+    removed.nodes + removed.ports
 }
 
 /// What a pass removed.
 #[derive(Debug, Default, Clone, Copy, PartialEq, Eq)]
 struct Removed {
     nodes: usize,
-    listeners: usize,
+    ports: usize,
     files: usize,
 }
 
@@ -223,10 +236,16 @@ fn remove_older_than(node: &Node<Ipc>, grace: Duration) -> Removed {
             Some(Listed::Alive | Listed::DeadWithDetails | Listed::Inaccessible) => continue,
             Some(Listed::Stuck) | None => {}
         }
-        if let Some(files) = remove_node(&layout, id, files, me, grace) {
+        if let Some(count) = remove_node(&layout, id, files, me, grace) {
             removed.nodes += 1;
-            removed.files += files;
-            gone.push(id);
+            removed.files += count;
+            let folder_left = files
+                .folder
+                .as_ref()
+                .is_some_and(|f| fs::symlink_metadata(f).is_ok());
+            if !folder_left {
+                gone.push(id);
+            }
         }
     }
     for id in gone {
@@ -234,22 +253,29 @@ fn remove_older_than(node: &Node<Ipc>, grace: Duration) -> Removed {
     }
     // The processes that still have a node here.
     let with_nodes: BTreeSet<u32> = found.keys().map(|&id| pid_of(id)).collect();
-    let (listeners, files) = remove_listeners(config, &with_nodes, me, grace);
-    removed.listeners = listeners;
+    let (ports, files) = remove_port_files(config, &with_nodes, me, grace);
+    removed.ports = ports;
     removed.files += files;
     removed
 }
 
-/// Removes the event files of listeners (`<root>/<prefix><listener
-/// id>.event`, a socket, and `/dev/shm/<prefix><hash>_<listener
-/// id>.event_mgmt`) that no process will remove: iceoryx2 creates them
-/// before it registers the listener in its service, its cleanup removes
-/// those of registered listeners only, and a killed process may die in
-/// between. A listener's files are remains once the process its id names
-/// is not running, has no node left here (a registered listener's files go
-/// with its node's cleanup), and they have not changed within `grace`.
-/// The number of listeners and of files removed.
-fn remove_listeners(
+/// Removes the files of ports of processes that are gone (not running,
+/// and no node of theirs left here) that no process will remove:
+/// - a listener's event files (`<root>/<prefix><listener id>.event`, a
+///   socket, and `/dev/shm/<prefix><hash>_<listener id>.event_mgmt`):
+///   iceoryx2 creates them before it registers the listener in its
+///   service, and its cleanup removes those of registered listeners only;
+/// - a connection (`/dev/shm/<prefix><hash>_<sender id>_<receiver
+///   id>.connection`) one of whose ports is such a process's: a port killed
+///   while connecting leaves one that its peer never opened.
+///
+/// A port id carries its process id, as a node id does. A process with a
+/// node left may still have its ports cleaned by iceoryx2 with that node
+/// (its node goes last), so its files are left to it; a live process in
+/// another process-id namespace, whose id this one cannot see, has a node
+/// here. Files that changed within `grace` are kept. The number of ports
+/// whose files were removed, and of files.
+fn remove_port_files(
     config: &Config,
     with_nodes: &BTreeSet<u32>,
     me: u32,
@@ -259,60 +285,163 @@ fn remove_listeners(
         return (0, 0);
     }
     let prefix = config.global.prefix.to_string();
-    let suffix = config.global.service.event_connection_suffix.to_string();
-    let mgmt = format!("{suffix}_mgmt");
-    let mut found: BTreeMap<u128, Vec<PathBuf>> = BTreeMap::new();
-    let root = PathBuf::from(config.global.root_path().to_string());
-    let listing = |dir: &Path,
-                   found: &mut BTreeMap<u128, Vec<PathBuf>>,
-                   parse: &dyn Fn(&str) -> Option<u128>| {
-        for entry in fs::read_dir(dir).into_iter().flatten().flatten() {
-            if let Some(id) = entry.file_name().to_str().and_then(parse) {
-                found.entry(id).or_default().push(entry.path());
-            }
-        }
-    };
-    listing(&root, &mut found, &|name| {
-        decimal(name.strip_prefix(&prefix)?.strip_suffix(&suffix)?)
-    });
-    listing(Path::new("/dev/shm"), &mut found, &|name| {
-        let rest = name.strip_prefix(&prefix)?.strip_suffix(&mgmt)?;
-        let (hash, id) = rest.split_once('_')?;
+    let event = config.global.service.event_connection_suffix.to_string();
+    let mgmt = format!("{event}_mgmt");
+    let connection = config.global.service.connection_suffix.to_string();
+    let hashed = |rest: &str| -> Option<String> {
+        let (hash, ids) = rest.split_once('_')?;
         let hex = !hash.is_empty() && hash.bytes().all(|b| b.is_ascii_hexdigit());
-        if hex { decimal(id) } else { None }
-    });
-    let (mut listeners, mut files) = (0, 0);
-    'listener: for (id, paths) in found {
-        let pid = pid_of(id);
-        if pid == 0 || with_nodes.contains(&pid) || process_alive(pid) {
-            continue;
-        }
-        let mut newest = UNIX_EPOCH;
-        for path in &paths {
-            let Ok(meta) = fs::symlink_metadata(path) else {
-                continue 'listener;
+        hex.then(|| ids.to_string())
+    };
+    let mut found: Vec<(PathBuf, Vec<u128>)> = Vec::new();
+    let root = PathBuf::from(config.global.root_path().to_string());
+    for (dir, in_shm) in [(root.as_path(), false), (Path::new("/dev/shm"), true)] {
+        for entry in fs::read_dir(dir).into_iter().flatten().flatten() {
+            let name = entry.file_name();
+            let Some(rest) = name.to_str().and_then(|n| n.strip_prefix(&prefix)) else {
+                continue;
             };
-            let kind = meta.file_type();
-            if kind.is_dir() || kind.is_symlink() || meta.uid() != me {
-                continue 'listener;
+            let ids: Option<Vec<u128>> = if !in_shm {
+                rest.strip_suffix(&event)
+                    .and_then(decimal)
+                    .map(|id| vec![id])
+            } else if let Some(rest) = rest.strip_suffix(&mgmt) {
+                hashed(rest).and_then(|id| decimal(&id)).map(|id| vec![id])
+            } else if let Some(rest) = rest.strip_suffix(&connection) {
+                hashed(rest).and_then(|ids| {
+                    let (sender, receiver) = ids.split_once('_')?;
+                    Some(vec![decimal(sender)?, decimal(receiver)?])
+                })
+            } else {
+                None
+            };
+            if let Some(ids) = ids {
+                found.push((entry.path(), ids));
             }
-            newest = newest.max(changed(&meta));
-        }
-        if SystemTime::now().duration_since(newest).unwrap_or_default() < grace {
-            continue;
-        }
-        let removed = paths.iter().filter(|p| fs::remove_file(p).is_ok()).count();
-        if removed > 0 {
-            listeners += 1;
-            files += removed;
         }
     }
-    (listeners, files)
+    let gone = |id: u128| {
+        let pid = pid_of(id);
+        pid != 0 && !with_nodes.contains(&pid) && !process_alive(pid)
+    };
+    let mut ports = BTreeSet::new();
+    let mut files = 0;
+    for (path, ids) in found {
+        let dead: Vec<u128> = ids.into_iter().filter(|&id| gone(id)).collect();
+        if dead.is_empty() {
+            continue;
+        }
+        let Ok(meta) = fs::symlink_metadata(&path) else {
+            continue;
+        };
+        let kind = meta.file_type();
+        if kind.is_dir() || kind.is_symlink() || meta.uid() != me {
+            continue;
+        }
+        if SystemTime::now()
+            .duration_since(changed(&meta))
+            .unwrap_or_default()
+            < grace
+        {
+            continue;
+        }
+        if fs::remove_file(&path).is_ok() {
+            files += 1;
+            ports.extend(dead);
+        }
+    }
+    (ports.len(), files)
+}
+
+/// How long an empty shared-memory object must have been left alone
+/// before it counts as a remain (a live creator sizes it at once).
+const EMPTY_GRACE: Duration = Duration::from_secs(1);
+
+/// Starts, once per process, a thread that removes every half a second
+/// the empty shared-memory objects of killed processes under `config`
+/// ([`remove_empty_objects`]). It must be a thread of its own: iceoryx2
+/// 0.10 waits for such an object to be sized for ever
+/// (`posix_shared_memory::Builder::open_impl` retries `MappingSizeIsZero`
+/// without checking its timeout), so the dead-node cleanup that meets one
+/// hangs, with the housekeeping that called it, until the object is gone;
+/// then it goes on (a missing connection counts as removed). The server
+/// starts it before it creates its node, whose creation cleans up dead
+/// nodes too; the first [`remove_dead_remains`] would otherwise.
+pub(crate) fn watch_empty_objects(config: &Config) {
+    static STARTED: Once = Once::new();
+    STARTED.call_once(|| {
+        let config = config.clone();
+        let spawned = std::thread::Builder::new()
+            .name("iox2-remains".into())
+            .spawn(move || {
+                super::signals::block_in_this_thread();
+                loop {
+                    let removed = remove_empty_objects(&config, EMPTY_GRACE);
+                    if removed > 0 {
+                        eprintln!(
+                            "tensiongym-server: removed {removed} empty shared-memory object(s) of killed processes"
+                        );
+                    }
+                    std::thread::sleep(Duration::from_millis(500));
+                }
+            });
+        if let Err(e) = spawned {
+            eprintln!("tensiongym-server: cannot watch for empty shared-memory objects: {e}");
+        }
+    });
+}
+
+/// Removes the shared-memory objects (`/dev/shm/<prefix>…`) that a process
+/// killed between creating and sizing them left: empty, still in their
+/// initial mode (not readable by their owner), this user's, unchanged for
+/// `grace`, and named after a port or service id (the `_`-separated
+/// decimal parts of the name, which carry the process id) of a process
+/// that is not running. The number removed.
+fn remove_empty_objects(config: &Config, grace: Duration) -> usize {
+    if !cfg!(target_os = "linux") {
+        return 0;
+    }
+    let prefix = config.global.prefix.to_string();
+    let me = unsafe { libc::geteuid() };
+    let mut removed = 0;
+    for entry in fs::read_dir("/dev/shm").into_iter().flatten().flatten() {
+        let name = entry.file_name();
+        let Some(rest) = name.to_str().and_then(|n| n.strip_prefix(&prefix)) else {
+            continue;
+        };
+        let Ok(meta) = fs::symlink_metadata(entry.path()) else {
+            continue;
+        };
+        if !meta.is_file() || meta.uid() != me || meta.len() != 0 || meta.mode() & 0o400 != 0 {
+            continue;
+        }
+        if SystemTime::now()
+            .duration_since(changed(&meta))
+            .unwrap_or_default()
+            < grace
+        {
+            continue;
+        }
+        let stem = rest.split('.').next().unwrap_or_default();
+        let pids: Vec<u32> = stem
+            .split('_')
+            .filter_map(decimal)
+            .map(pid_of)
+            .filter(|&pid| pid != 0)
+            .collect();
+        if pids.iter().all(|&pid| process_alive(pid)) {
+            continue;
+        }
+        if fs::remove_file(entry.path()).is_ok() {
+            removed += 1;
+        }
+    }
+    removed
 }
 
 /// When file `meta` last changed (its contents or its inode).
 fn changed(meta: &fs::Metadata) -> SystemTime {
-    let inode = UNIX_EPOCH + Duration::new(meta.ctime().max(0) as u64, 0);
+    let inode = UNIX_EPOCH + Duration::new(meta.ctime().max(0) as u64, meta.ctime_nsec() as u32);
     inode.max(meta.modified().unwrap_or(UNIX_EPOCH))
 }
 
@@ -560,7 +689,14 @@ mod tests {
             .nodes()
             .join(format!("{}{id3}.node_monitor", root.prefix));
         root.file(&monitor, 0o600);
-        assert_eq!(root.pass(Duration::ZERO), Removed { nodes: 3, files: 9 });
+        assert_eq!(
+            root.pass(Duration::ZERO),
+            Removed {
+                nodes: 3,
+                ports: 0,
+                files: 9
+            }
+        );
         for path in planted.iter().chain([&lone, &monitor]) {
             assert!(!path.exists(), "{path:?} is left");
         }
@@ -587,7 +723,14 @@ mod tests {
             format!("executable = \"x\"\nprocess = {}\n", std::process::id()),
         )
         .unwrap();
-        assert_eq!(root.pass(Duration::ZERO), Removed { nodes: 1, files: 6 });
+        assert_eq!(
+            root.pass(Duration::ZERO),
+            Removed {
+                nodes: 1,
+                ports: 0,
+                files: 6
+            }
+        );
         assert!(fresh.iter().all(|p| !p.exists()));
         assert!(running.iter().all(|p| p.exists()));
         assert!(details.exists());
@@ -657,8 +800,100 @@ mod tests {
         holder.kill().unwrap();
         holder.wait().unwrap();
         // Once nobody holds it, it goes.
-        assert_eq!(root.pass(Duration::ZERO), Removed { nodes: 1, files: 6 });
+        assert_eq!(
+            root.pass(Duration::ZERO),
+            Removed {
+                nodes: 1,
+                ports: 0,
+                files: 6
+            }
+        );
         drop(other);
+    }
+
+    #[test]
+    fn the_port_files_of_gone_processes_are_removed() {
+        let root = Root::new("d");
+        let p = &root.prefix;
+        let hash = "33c1ac61b54bf6edd0a0a8390f0c2fd7cf74d745";
+        let listener = |pid: u32, n: u32| {
+            let id = Root::id(pid, n);
+            let files = [
+                root.dir.join(format!("{p}{id}.event")),
+                PathBuf::from(format!("/dev/shm/{p}{hash}_{id}.event_mgmt")),
+            ];
+            for f in &files {
+                root.file(f, 0o600);
+            }
+            files
+        };
+        let connection = |from: u128, to: u128| {
+            let path = PathBuf::from(format!("/dev/shm/{p}{hash}_{from}_{to}.connection"));
+            root.file(&path, 0o600);
+            path
+        };
+        let dead = dead_pid();
+        let mine = Root::id(std::process::id(), 9);
+        let gone = listener(dead, 1);
+        let to_gone = connection(mine, Root::id(dead, 5));
+        let from_gone = connection(Root::id(dead, 5), mine);
+        // Its process still has a node here: iceoryx2 cleans it with that.
+        let still_noded = dead_pid();
+        let noded = listener(still_noded, 2);
+        let noded_connection = connection(mine, Root::id(still_noded, 6));
+        let node_files = root.plant(Root::id(still_noded, 3));
+        fs::set_permissions(&node_files[1], fs::Permissions::from_mode(0o400)).unwrap();
+        // A running process's.
+        let running = listener(std::process::id(), 4);
+        let between_running = connection(mine, mine);
+        assert_eq!(root.pass(Duration::from_secs(3600)), Removed::default());
+        assert_eq!(
+            root.pass(Duration::ZERO),
+            Removed {
+                nodes: 0,
+                ports: 2,
+                files: 4
+            }
+        );
+        assert!(
+            gone.iter()
+                .chain([&to_gone, &from_gone])
+                .all(|p| !p.exists())
+        );
+        assert!(
+            noded
+                .iter()
+                .chain(&running)
+                .chain(&node_files)
+                .chain([&noded_connection, &between_running])
+                .all(|p| p.exists())
+        );
+    }
+
+    #[test]
+    fn empty_shared_memory_objects_of_dead_processes_are_removed() {
+        let root = Root::new("e");
+        let p = &root.prefix;
+        let hash = "b9fc73e5c1f646968758453273c6c65cb372831b";
+        let dead = Root::id(dead_pid(), 1);
+        let alive = Root::id(std::process::id(), 2);
+        let shm = |name: String, mode: u32, contents: &[u8]| {
+            let path = PathBuf::from(format!("/dev/shm/{p}{name}"));
+            fs::write(&path, contents).unwrap();
+            fs::set_permissions(&path, fs::Permissions::from_mode(mode)).unwrap();
+            path
+        };
+        let stuck = shm(format!("{hash}_{dead}_{alive}.connection"), 0o200, b"");
+        // Both processes running; sized; finished; no id in the name.
+        let both = shm(format!("{hash}_{alive}_{alive}.connection"), 0o200, b"");
+        let sized = shm(format!("{hash}_{dead}_{alive}x.connection"), 0o200, b"x");
+        let finished = shm(format!("{hash}_{dead}__mgmt.data"), 0o600, b"");
+        let global = shm(format!("{hash}_node.0_10_0.global_mgmt"), 0o200, b"");
+        let config = root.node.config();
+        assert_eq!(remove_empty_objects(config, Duration::from_secs(3600)), 0);
+        assert_eq!(remove_empty_objects(config, Duration::ZERO), 1);
+        assert!(!stuck.exists());
+        assert!([both, sized, finished, global].iter().all(|p| p.exists()));
     }
 
     /// Run by `a_live_node_finished_tags_unknown_files_and_symlinks_are_kept`

@@ -38,6 +38,7 @@ pub fn control(
                 .into_bytes(),
         ),
     };
+    let nonce = request.user_header().nonce;
     let sent = request
         .loan_slice_uninit(bytes.len())
         .map_err(|e| format!("{e:?}"))
@@ -46,6 +47,8 @@ pub fn control(
                 version: PROTOCOL_VERSION,
                 status,
                 batch,
+                nonce,
+                reserved: 0,
             };
             response
                 .write_from_slice(&bytes)
