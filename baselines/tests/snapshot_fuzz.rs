@@ -1,12 +1,11 @@
-//! Crafted snapshots in the `setpoint` and `residual` modes, whose
-//! controllers (the idler servo, the envelope PID) baselines provides and
-//! snapshots carry: a valid mid-episode snapshot, mutated 1,000 ways and
-//! resealed (payload length and FNV-1a checksum rewritten, as anyone can:
-//! FNV is a checksum, not an authenticator), is either refused, leaving the
-//! env exactly as it was, or restored into a state that steps without a
-//! panic and without a non-finite observation, reward or info. The harness
-//! is env-core's `tests/snapshot_fuzz.rs` (`valve` mode), with the
-//! controller's numbers as a fourth target.
+//! Crafted snapshots in every action mode (`valve`; `setpoint` and
+//! `residual`, whose controllers, the idler servo and the envelope PID,
+//! baselines provides and snapshots carry): a valid mid-episode snapshot,
+//! mutated 1,000 ways and resealed (payload length and FNV-1a checksum
+//! rewritten, as anyone can: FNV is a checksum, not an authenticator), is
+//! either refused, leaving the env exactly as it was, or restored into a
+//! state that steps without a panic and without a non-finite observation,
+//! reward or info.
 
 use std::ops::Range;
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -15,7 +14,8 @@ use std::time::{Duration, Instant};
 
 use baselines::factory::Controllers;
 use env_core::env::{
-    ActionMode, Env, EnvConfig, EnvError, INFO_LEN, ResetOptions, ScenarioConfig, info_columns,
+    ActionMode, Env, EnvConfig, EnvError, INFO_LEN, Randomisation, ResetOptions, ScenarioConfig,
+    info_columns,
 };
 use env_core::road::RoadClass;
 use rand::{RngExt, SeedableRng};
@@ -114,8 +114,12 @@ fn sections(valid: &[u8], spool: [f64; 2], controller_len: usize) -> Sections {
 fn mutate(valid: &[u8], parts: &Sections, rng: &mut ChaCha8Rng) -> (Vec<u8>, String) {
     let mut b = valid.to_vec();
     // Each part is hit as often as the others, whatever its size.
-    let part =
-        [&parts.head, &parts.state, &parts.tail, &parts.controller][rng.random_range(0..4)].clone();
+    // (valve mode's controller part is empty).
+    let nonempty: Vec<&Range<usize>> = [&parts.head, &parts.state, &parts.tail, &parts.controller]
+        .into_iter()
+        .filter(|p| !p.is_empty())
+        .collect();
+    let part = nonempty[rng.random_range(0..nonempty.len())].clone();
     let at = |rng: &mut ChaCha8Rng| rng.random_range(part.clone());
     let what = match rng.random_range(0..10) {
         0 => {
@@ -385,6 +389,72 @@ fn resealed_mutations_of_a_controller_mode_snapshot_are_refused_or_step_cleanly(
     // The servo holds 4 numbers; the envelope PID 7.
     fuzz("setpoint obstacles", obstacles, (31, 4), 500, 4, &mut tally);
     fuzz("residual iso8608", iso, (21, 7), 500, 5, &mut tally);
+    println!(
+        "{} refused, {} accepted, {} failed; slowest {:?} ({}); total {:?}",
+        tally.refused,
+        tally.accepted,
+        tally.failures.len(),
+        tally.slowest.0,
+        tally.slowest.1,
+        start.elapsed()
+    );
+    assert!(
+        tally.failures.is_empty(),
+        "{} of 1000 mutations failed:\n{}",
+        tally.failures.len(),
+        tally.failures.join("\n")
+    );
+}
+
+#[test]
+fn resealed_mutations_of_a_valve_mode_snapshot_are_refused_or_step_cleanly() {
+    let start = Instant::now();
+    let base = EnvConfig {
+        action_mode: ActionMode::Valve,
+        ..EnvConfig::default()
+    };
+    let flat = EnvConfig {
+        scenario: ScenarioConfig::Flat {
+            speed_kmh: 20.0,
+            duration: 2.0,
+        },
+        ..base.clone()
+    };
+    // Noise, every optional feature, the action filter and randomisation:
+    // every field a snapshot carries is in play.
+    let mut obstacles = EnvConfig {
+        scenario: ScenarioConfig::Obstacles {
+            speed_kmh: 30.0,
+            duration: 10.0,
+        },
+        action_time_constant: 0.02,
+        randomisation: Randomisation {
+            flow_gain: [0.8, 1.2],
+            bulk_modulus: [0.7, 1.3],
+            hull_mass: [0.95, 1.05],
+            slack: [0.0, 0.01],
+            ..Randomisation::default()
+        },
+        ..base.clone()
+    };
+    obstacles.observation.noise_std = 0.05;
+    obstacles.observation.road_preview = true;
+    obstacles.observation.privileged = true;
+    let iso = EnvConfig {
+        scenario: ScenarioConfig::Iso8608 {
+            class: RoadClass::D,
+            speed_kmh: 20.0,
+            length: 20.0,
+        },
+        ..base
+    };
+    let mut tally = Tally::default();
+    // Odd warm-ups: the snapshot falls between contact-candidate refreshes
+    // (every 40 physics steps), so the first step uses the snapshot's
+    // candidates rather than fresh ones.
+    fuzz("flat", flat, (21, 0), 333, 1, &mut tally);
+    fuzz("obstacles", obstacles, (31, 0), 334, 2, &mut tally);
+    fuzz("iso8608", iso, (21, 0), 333, 3, &mut tally);
     println!(
         "{} refused, {} accepted, {} failed; slowest {:?} ({}); total {:?}",
         tally.refused,
