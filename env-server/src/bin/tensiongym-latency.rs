@@ -137,10 +137,12 @@ fn raw_echo(name: &str, envs: usize, spin: bool) -> anyhow::Result<()> {
                 return Ok(());
             }
         }
-        if !spin {
-            listener
-                .timed_wait(|_| {}, Duration::from_secs(1))
-                .map_err(|e| anyhow!("{e:?}"))?;
+        // SIGTERM interrupts the wait: that is the end, not an error.
+        if !spin && let Err(e) = listener.timed_wait(|_| {}, Duration::from_secs(1)) {
+            return match node.wait(Duration::ZERO) {
+                Err(_) => Ok(()),
+                Ok(()) => Err(anyhow!("{e:?}")),
+            };
         }
         while let Some(request) = server.receive().map_err(|e| anyhow!("{e:?}"))? {
             request

@@ -160,22 +160,27 @@ impl Worker {
     /// batch is freed.
     fn serve(&mut self, jobs: &Receiver<Job>) -> Option<ControlActive> {
         loop {
+            let mut answered = self.serve_steps().then(Instant::now);
+            // Busy-poll for the client's next step (and for jobs) until
+            // `spin` has passed since the last answer, then sleep.
             loop {
-                match jobs.try_recv() {
-                    Ok(Job::Close(request)) => return request,
-                    Ok(job) => self.job(job),
-                    Err(TryRecvError::Empty) => break,
-                    Err(TryRecvError::Disconnected) => return None,
-                }
-            }
-            if self.serve_steps() && !self.setup.spin.is_zero() {
-                // Busy-poll for the client's next step before sleeping.
-                let answered = Instant::now();
-                while answered.elapsed() < self.setup.spin {
-                    if self.serve_steps() {
-                        break;
+                loop {
+                    match jobs.try_recv() {
+                        Ok(Job::Close(request)) => return request,
+                        Ok(job) => self.job(job),
+                        Err(TryRecvError::Empty) => break,
+                        Err(TryRecvError::Disconnected) => return None,
                     }
-                    std::hint::spin_loop();
+                }
+                match answered {
+                    Some(at) if at.elapsed() < self.setup.spin => {
+                        if self.serve_steps() {
+                            answered = Some(Instant::now());
+                        } else {
+                            std::hint::spin_loop();
+                        }
+                    }
+                    _ => break,
                 }
             }
             // A notification that came while serving is kept by the
