@@ -165,3 +165,54 @@ fn two_connections_of_one_process_do_not_share_batches() {
     drop((first, second));
     assert!(server.interrupt().success());
 }
+
+/// One client's long request does not hold up another's steps: while a
+/// reset of many envs is in flight, another batch keeps stepping (on the
+/// old single serving loop, its steps waited for the reset).
+#[test]
+fn a_long_reset_of_one_batch_does_not_hold_up_another_batchs_steps() {
+    let name = unique("busy");
+    let server = Server::start(&name);
+    let stepping = connect(&name);
+    let spec = create(&stepping, 1);
+    stepping
+        .call(Command::Reset, id(&spec), &json!({"seed": 1}))
+        .unwrap();
+    let mut stepper = stepping.stepper(&spec).unwrap();
+    let (reset_done, done) = std::sync::mpsc::channel();
+    let busy_name = name.clone();
+    let busy = std::thread::spawn(move || {
+        let mut c = connect(&busy_name);
+        c.set_timeout(Duration::from_secs(300));
+        // ISO 8608 roads: every env's reset builds one.
+        let big = c
+            .call(
+                Command::Create,
+                0,
+                &json!({"num_envs": 256, "threads": 1, "config": {
+                    "action_mode": "valve",
+                    "scenario": {"kind": "iso8608", "class": "D", "speed_kmh": 20, "length": 200}}}),
+            )
+            .unwrap();
+        reset_done.send("created").unwrap();
+        c.call(Command::Reset, id(&big), &json!({"seed": 2}))
+            .unwrap();
+        reset_done.send("reset").unwrap();
+    });
+    assert_eq!(done.recv().unwrap(), "created");
+    // Give the reset a moment to reach the server, then step until it ends.
+    std::thread::sleep(Duration::from_millis(50));
+    let mut steps = 0;
+    while done.try_recv().is_err() {
+        stepper.step(&[0.0, 0.0]).unwrap();
+        steps += 1;
+    }
+    busy.join().unwrap();
+    assert!(
+        steps >= 10,
+        "only {steps} steps while another batch's reset ran"
+    );
+    drop(stepper);
+    drop(stepping);
+    assert!(server.interrupt().success());
+}

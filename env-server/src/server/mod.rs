@@ -12,7 +12,8 @@
 //! - nothing read from shared memory is trusted ([`untrusted`]);
 //! - what a request may ask is bounded ([`limits`]), and no request holds
 //!   the others up: a batch's work runs on its own worker;
-//! - the iceoryx2 root must be this user's own ([`root`]).
+//! - the iceoryx2 root must be this user's own ([`root`]), and what
+//!   killed clients leave in it is removed ([`remains`]).
 
 mod hub;
 pub mod limits;
