@@ -11,7 +11,7 @@ use env_core::hydraulics::Valve;
 use env_core::vehicle::{SIDES, Vehicle};
 use nalgebra::Vector2;
 
-use crate::servo::{IdlerServo, TUNED};
+use env_core::control::servo::{IdlerServo, TUNED};
 
 /// The envelope's sensitivities at the design position (central
 /// differences of eqs 10–17 over ±0.01 rad).

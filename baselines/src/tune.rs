@@ -23,7 +23,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::bench::{ControllerKind, Job, ScenarioKind, Settings, Variant};
-use crate::pid::PidGains;
+use env_core::control::pid::PidGains;
 
 /// log10 ranges of the genes.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

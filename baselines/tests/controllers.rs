@@ -2,9 +2,9 @@
 
 use std::sync::Arc;
 
-use baselines::envelope_pid::{EnvelopePid, Preset};
 use baselines::road_wheel::{HuhEstimated, Link, Sensitivities};
 use env_core::VehicleParams;
+use env_core::control::envelope_pid::{EnvelopePid, Preset};
 use env_core::control::{Locked, TensionerController};
 use env_core::scenario::ScenarioSpec;
 use env_core::vehicle::Vehicle;

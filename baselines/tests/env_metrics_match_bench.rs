@@ -3,10 +3,7 @@
 //! bit for bit) gives the bench's envelope-pid metrics exactly, on the
 //! obstacle course and on a class-D road whose run-up is left out.
 
-use std::sync::Arc;
-
 use baselines::bench::{ControllerKind, Job, ScenarioKind, Settings, Variant, run_job};
-use baselines::factory::Controllers;
 use env_core::VehicleParams;
 use env_core::env::{ActionMode, Env, EnvConfig, ResetOptions};
 
@@ -15,7 +12,7 @@ fn env_metrics(scenario: &ScenarioKind, settings: &Settings, seed: u64) -> Vec<f
         action_mode: ActionMode::Residual,
         ..EnvConfig::default()
     };
-    let mut env = Env::new(config, Arc::new(Controllers::default())).unwrap();
+    let mut env = Env::new(config).unwrap();
     let options = ResetOptions {
         scenario: Some(scenario.spec(seed, settings.length, settings.duration)),
         randomise: false,

@@ -2,11 +2,8 @@
 //! `residual` with a zero residual is the envelope PID, bit for bit;
 //! `setpoint` tracks its reference; snapshots keep controller state.
 
-use std::sync::Arc;
-
-use baselines::envelope_pid::{EnvelopePid, Preset};
-use baselines::factory::Controllers;
 use env_core::VehicleParams;
+use env_core::control::envelope_pid::{EnvelopePid, Preset};
 use env_core::env::{ActionMode, Env, EnvConfig, ResetOptions, ScenarioConfig};
 use env_core::scenario::ScenarioSpec;
 use env_core::vehicle::Vehicle;
@@ -29,11 +26,7 @@ fn obstacles() -> ScenarioConfig {
 
 #[test]
 fn zero_residual_is_the_envelope_pid_bit_for_bit() {
-    let mut env = Env::new(
-        config(ActionMode::Residual, obstacles()),
-        Arc::new(Controllers::default()),
-    )
-    .unwrap();
+    let mut env = Env::new(config(ActionMode::Residual, obstacles())).unwrap();
     let nominal = ResetOptions {
         scenario: None,
         randomise: false,
@@ -62,16 +55,13 @@ fn zero_residual_is_the_envelope_pid_bit_for_bit() {
 
 #[test]
 fn setpoint_mode_tracks_its_reference() {
-    let mut env = Env::new(
-        config(
-            ActionMode::Setpoint,
-            ScenarioConfig::Flat {
-                speed_kmh: 10.0,
-                duration: 4.0,
-            },
-        ),
-        Arc::new(Controllers::default()),
-    )
+    let mut env = Env::new(config(
+        ActionMode::Setpoint,
+        ScenarioConfig::Flat {
+            speed_kmh: 10.0,
+            duration: 4.0,
+        },
+    ))
     .unwrap();
     let nominal = ResetOptions {
         scenario: None,
@@ -109,14 +99,13 @@ fn setpoint_mode_tracks_its_reference() {
 #[test]
 fn residual_snapshot_carries_the_controller() {
     let cfg = config(ActionMode::Residual, obstacles());
-    let factory = Arc::new(Controllers::default());
-    let mut env = Env::new(cfg.clone(), factory.clone()).unwrap();
+    let mut env = Env::new(cfg.clone()).unwrap();
     env.reset(Some(3), &ResetOptions::default()).unwrap();
     for _ in 0..123 {
         env.step(&[0.3, -0.2]).unwrap();
     }
     let bytes = env.snapshot().unwrap();
-    let mut restored = Env::new(cfg, factory).unwrap();
+    let mut restored = Env::new(cfg).unwrap();
     restored.restore(&bytes).unwrap();
     for k in 0..80 {
         let a = [((k % 7) as f32 - 3.0) / 3.0, 0.1];

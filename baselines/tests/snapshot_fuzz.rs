@@ -9,10 +9,8 @@
 
 use std::ops::Range;
 use std::panic::{AssertUnwindSafe, catch_unwind};
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use baselines::factory::Controllers;
 use env_core::env::{
     ActionMode, Env, EnvConfig, EnvError, INFO_LEN, Randomisation, ResetOptions, ScenarioConfig,
     info_columns,
@@ -282,9 +280,8 @@ fn fuzz(
     tally: &mut Tally,
 ) {
     let begin = Instant::now();
-    let factory = Arc::new(Controllers::default());
     let columns: Vec<String> = info_columns().into_iter().map(|(n, _)| n).collect();
-    let mut source = Env::new(config.clone(), factory.clone()).unwrap();
+    let mut source = Env::new(config.clone()).unwrap();
     source.reset(Some(seed), &ResetOptions::default()).unwrap();
     let mut spool = [0.0; 2];
     for k in 0..warmup {
@@ -292,7 +289,7 @@ fn fuzz(
         spool = source.step(&a).unwrap().1.info.spool;
     }
     let valid = source.snapshot().unwrap();
-    let mut env = Env::new(config, factory).unwrap();
+    let mut env = Env::new(config).unwrap();
     env.restore(&valid).unwrap();
     assert_eq!(env.snapshot().unwrap(), valid, "{name}: restore round trip");
     let reference = continuation(&mut env);

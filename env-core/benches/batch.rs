@@ -4,11 +4,9 @@
 //! itself, without resets. Agent steps/s = 8 / (time per batch step).
 
 use std::hint::black_box;
-use std::sync::Arc;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use env_core::batch::{AutoresetMode, Batch};
-use env_core::control::NoControllers;
 use env_core::env::{ActionMode, EnvConfig, ResetOptions, ScenarioConfig};
 
 const ENVS: usize = 8;
@@ -22,14 +20,7 @@ fn cruising(threads: usize) -> Batch {
         action_mode: ActionMode::Valve,
         ..EnvConfig::default()
     };
-    let mut batch = Batch::new(
-        config,
-        Arc::new(NoControllers),
-        ENVS,
-        threads,
-        AutoresetMode::SameStep,
-    )
-    .expect("batch");
+    let mut batch = Batch::new(config, ENVS, threads, AutoresetMode::SameStep).expect("batch");
     batch
         .reset(Some(0), &ResetOptions::default(), None)
         .expect("reset");

@@ -5,13 +5,10 @@
 //! Env i is seeded with seed + i (wrapping). Each env steps independently,
 //! so the results do not depend on the thread count.
 
-use std::sync::Arc;
-
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::control::ControllerFactory;
 use crate::env::{ACTION_LEN, Env, EnvConfig, EnvError, INFO_LEN, ResetOptions, StepInfo};
 use crate::metrics::metric_names;
 
@@ -136,7 +133,6 @@ impl Batch {
     /// Call [`Batch::reset`] before the first step.
     pub fn new(
         config: EnvConfig,
-        factory: Arc<dyn ControllerFactory>,
         num_envs: usize,
         threads: usize,
         autoreset: AutoresetMode,
@@ -151,15 +147,14 @@ impl Batch {
             .num_threads(threads)
             .build()
             .map_err(|e| BatchError::Pool(e.to_string()))?;
-        let first = Env::new(config.clone(), factory.clone())
-            .map_err(|source| BatchError::Env { index: 0, source })?;
+        let first =
+            Env::new(config.clone()).map_err(|source| BatchError::Env { index: 0, source })?;
         let observation_len = first.observation_len();
         let metrics_len = metric_names().len();
         let mut slots = vec![first];
         for index in 1..num_envs {
             slots.push(
-                Env::new(config.clone(), factory.clone())
-                    .map_err(|source| BatchError::Env { index, source })?,
+                Env::new(config.clone()).map_err(|source| BatchError::Env { index, source })?,
             );
         }
         let slots = slots

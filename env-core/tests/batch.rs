@@ -1,12 +1,9 @@
 //! The vectorised batch: autoreset sequences pinned with a 3-step episode,
 //! thread-count independence, seeding, bad input.
 
-use std::sync::Arc;
-
 use env_core::batch::{AutoresetMode, Batch, BatchError};
-use env_core::control::NoControllers;
 use env_core::env::{
-    ActionMode, Env, EnvConfig, EnvError, INFO_LEN, ResetOptions, ScenarioConfig, info_columns,
+    ActionMode, Env, EnvConfig, INFO_LEN, ResetOptions, ScenarioConfig, info_columns,
 };
 
 /// Flat road, three agent steps an episode.
@@ -22,7 +19,7 @@ fn three_steps() -> EnvConfig {
 }
 
 fn batch(config: EnvConfig, n: usize, threads: usize, mode: AutoresetMode) -> Batch {
-    Batch::new(config, Arc::new(NoControllers), n, threads, mode).unwrap()
+    Batch::new(config, n, threads, mode).unwrap()
 }
 
 fn column(name: &str) -> usize {
@@ -225,29 +222,15 @@ fn bad_input_is_refused_before_anything_steps() {
     assert!(e.to_string().contains("env 1"), "{e}");
     assert_eq!(before, b.env(0).unwrap().snapshot().unwrap());
     assert!(matches!(
-        Batch::new(
-            three_steps(),
-            Arc::new(NoControllers),
-            0,
-            1,
-            AutoresetMode::NextStep
-        ),
+        Batch::new(three_steps(), 0, 1, AutoresetMode::NextStep),
         Err(BatchError::NumEnvs(0))
     ));
+    // env-core runs every action mode itself, the default one included.
     let mut residual = three_steps();
     residual.action_mode = ActionMode::Residual;
-    assert!(matches!(
-        Batch::new(
-            residual,
-            Arc::new(NoControllers),
-            1,
-            1,
-            AutoresetMode::NextStep
-        ),
-        Err(BatchError::Env {
-            index: 0,
-            source: EnvError::Controller { .. }
-        })
-    ));
+    let mut r = Batch::new(residual, 1, 1, AutoresetMode::NextStep).unwrap();
+    r.reset(Some(1), &ResetOptions::default(), None).unwrap();
+    r.step(&[0.0, 0.0]).unwrap();
+    assert!(r.buffers().rewards[0].is_finite());
     assert_eq!(b.buffers().infos.len(), 2 * INFO_LEN);
 }

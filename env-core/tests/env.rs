@@ -2,9 +2,6 @@
 //! controllers and are tested there): rewards, observation bounds, seeding,
 //! snapshots, bad input, config loading.
 
-use std::sync::Arc;
-
-use env_core::control::NoControllers;
 use env_core::env::{
     ActionMode, Env, EnvConfig, EnvError, OBS_BOUND, ResetOptions, RewardTerms, ScenarioConfig,
     SnapshotError, info_columns,
@@ -371,11 +368,8 @@ fn config_errors_name_the_field() {
     .unwrap();
     assert_eq!(c.action_mode, ActionMode::Residual);
     assert_eq!(c.control_period, 0.02);
-    // Modes that need a controller say so when none is given.
-    let e = Env::new(c, Arc::new(NoControllers))
-        .unwrap_err()
-        .to_string();
-    assert!(e.contains("residual"), "{e}");
+    // env-core builds the controller of every mode itself.
+    assert_eq!(Env::new(c).unwrap().config().action_mode, ActionMode::Residual);
 }
 
 #[test]

@@ -4,12 +4,10 @@
 
 mod common;
 
-use std::sync::Arc;
 use std::time::Duration;
 
 use common::*;
 use env_core::batch::{AutoresetMode, Batch};
-use env_core::control::NoControllers;
 use env_core::env::{EnvConfig, ResetOptions};
 use env_server::client::{ClientError, Connection};
 use env_server::protocol::{Command, section};
@@ -19,7 +17,6 @@ use serde_json::json;
 fn twin(num_envs: usize) -> Batch {
     Batch::new(
         EnvConfig::from_json(&config().to_string()).unwrap(),
-        Arc::new(NoControllers),
         num_envs,
         1,
         AutoresetMode::NextStep,

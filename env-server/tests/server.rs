@@ -4,12 +4,10 @@
 mod common;
 
 use std::process::{Command as Process, Stdio};
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use common::*;
 use env_core::batch::{AutoresetMode, Batch};
-use env_core::control::NoControllers;
 use env_core::env::{EnvConfig, ResetOptions};
 use env_server::client::{ClientError, Connection};
 use env_server::protocol::{Command, PROTOCOL_VERSION, section};
@@ -45,7 +43,6 @@ fn a_client_steps_a_batch_bit_identically_to_an_in_process_one() {
 
     let mut local = Batch::new(
         EnvConfig::from_json(&config().to_string()).unwrap(),
-        Arc::new(NoControllers),
         2,
         1,
         AutoresetMode::SameStep,

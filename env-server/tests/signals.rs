@@ -11,7 +11,6 @@ use std::time::{Duration, Instant};
 
 use common::*;
 use env_core::batch::{AutoresetMode, Batch};
-use env_core::control::NoControllers;
 use env_core::env::{EnvConfig, ResetOptions};
 use env_server::client::ClientError;
 use env_server::protocol::{Command, section};
@@ -66,7 +65,6 @@ fn a_busy_server_survives_every_other_signal_and_its_results_do_not_change() {
             .unwrap();
         let mut local = Batch::new(
             EnvConfig::from_json(&config().to_string()).unwrap(),
-            Arc::new(NoControllers),
             2,
             1,
             AutoresetMode::NextStep,

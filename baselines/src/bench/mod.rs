@@ -20,9 +20,9 @@ use env_core::vehicle::run::Run;
 use rayon::prelude::*;
 use thiserror::Error;
 
-use crate::envelope_pid::{EnvelopePid, Preset};
-use crate::pid::PidGains;
 use crate::road_wheel::{HuhEstimated, Link};
+use env_core::control::envelope_pid::{EnvelopePid, Preset};
+use env_core::control::pid::PidGains;
 
 /// Sample interval of metrics and series (s).
 pub const SAMPLE: f64 = 0.01;

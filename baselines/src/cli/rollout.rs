@@ -4,10 +4,8 @@
 
 use std::io::Write;
 use std::path::PathBuf;
-use std::sync::Arc;
 
 use anyhow::Context;
-use baselines::factory::Controllers;
 use env_core::batch::{AutoresetMode, Batch};
 use env_core::env::{EnvConfig, ResetOptions};
 
@@ -90,7 +88,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         )));
     }
     super::check_writable("--out", &args.out)?;
-    let mut batch = Batch::new(config, Arc::new(Controllers::default()), n, 1, autoreset)?;
+    let mut batch = Batch::new(config, n, 1, autoreset)?;
     batch.reset(Some(args.seed), &ResetOptions::default(), None)?;
     let mut out = Vec::new();
     let put_f32 = |out: &mut Vec<u8>, v: &[f32]| out.extend(v.iter().flat_map(|x| x.to_le_bytes()));

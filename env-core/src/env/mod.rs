@@ -24,9 +24,7 @@ pub use observation::{Feature, OBS_BOUND};
 pub use reward::RewardTerms;
 pub use snapshot::SnapshotError;
 
-use crate::control::{
-    ActionController, ControlContext, ControllerFactory, NoControllers, TensionerController,
-};
+use crate::control::{self, ActionController, ControlContext, TensionerController};
 use crate::error::{self, ParamError};
 use crate::hydraulics::Valve;
 use crate::metrics::EpisodeMetrics;
@@ -56,8 +54,6 @@ pub enum EnvError {
     NotReset,
     #[error("the episode is over (terminated or truncated): call reset before stepping again")]
     EpisodeOver,
-    #[error("controller for action mode `{mode}`: {reason}")]
-    Controller { mode: ActionMode, reason: String },
     #[error(transparent)]
     Snapshot(#[from] SnapshotError),
     #[error("cannot render: {0}")]
@@ -441,7 +437,6 @@ pub struct Env {
     digest: u64,
     features: Vec<Feature>,
     base: Arc<Vehicle>,
-    factory: Arc<dyn ControllerFactory>,
     substeps: usize,
     rng: ChaCha8Rng,
     /// Observation noise's own stream, seeded from `rng` at every reset, so
@@ -465,26 +460,17 @@ impl std::fmt::Debug for Env {
 pub const ACTION_LEN: usize = 2;
 
 impl Env {
-    /// An env from `config`, with `factory` supplying the physics-rate
-    /// controllers that the `setpoint` and `residual` modes need.
-    pub fn new(config: EnvConfig, factory: Arc<dyn ControllerFactory>) -> Result<Self, EnvError> {
+    /// An env from `config`; the `setpoint` and `residual` modes run the
+    /// paper's controllers of [`crate::control`] at the physics rate.
+    pub fn new(config: EnvConfig) -> Result<Self, EnvError> {
         config.validate()?;
         let base = Arc::new(Vehicle::new(config.vehicle.clone())?);
-        if config.action_mode != ActionMode::Valve {
-            factory
-                .action_controller(config.action_mode, &base)
-                .map_err(|reason| EnvError::Controller {
-                    mode: config.action_mode,
-                    reason,
-                })?;
-        }
         let digest = snapshot::fnv1a(&serde_json::to_vec(&config).unwrap_or_default());
         let substeps = (config.control_period / config.vehicle.integration.step).round() as usize;
         Ok(Self {
             features: observation::features(&config),
             digest,
             base,
-            factory,
             substeps,
             rng: ChaCha8Rng::seed_from_u64(0),
             noise_rng: ChaCha8Rng::seed_from_u64(0),
@@ -494,10 +480,10 @@ impl Env {
         })
     }
 
-    /// An env in `valve` mode, which needs no controllers.
+    /// An env of `config` in `valve` mode.
     pub fn valve_mode(mut config: EnvConfig) -> Result<Self, EnvError> {
         config.action_mode = ActionMode::Valve;
-        Self::new(config, Arc::new(NoControllers))
+        Self::new(config)
     }
 
     /// Its config.
@@ -604,7 +590,7 @@ impl Env {
             .map_err(RunError::from)?;
         settle::add_rigid_motion(&vehicle, &mut y, heave_rate, pitch_rate);
         let run = Run::from_state(vehicle, scenario, y)?;
-        let mut controller = self.controller()?;
+        let mut controller = self.controller();
         if let Some(c) = controller.as_mut() {
             c.reset(&run.context());
         }
@@ -635,15 +621,8 @@ impl Env {
     /// A fresh controller for the action mode, built for the nominal
     /// vehicle: a controller is designed on the nominal model, and the
     /// domain randomisation is what it must be robust to.
-    fn controller(&self) -> Result<Option<Box<dyn ActionController>>, EnvError> {
-        let mode = self.config.action_mode;
-        if mode == ActionMode::Valve {
-            return Ok(None);
-        }
-        self.factory
-            .action_controller(mode, &self.base)
-            .map(Some)
-            .map_err(|reason| EnvError::Controller { mode, reason })
+    fn controller(&self) -> Option<Box<dyn ActionController>> {
+        control::action_controller(self.config.action_mode, &self.base)
     }
 
     /// Draws an episode: the parameters, the scenario and the initial hull
@@ -943,10 +922,6 @@ impl Env {
     /// consistent with their sample count. A snapshot taken after
     /// [`Env::set_config`] narrowed the randomisation mid-episode is
     /// refused, as its episode is not one the config draws.
-    ///
-    /// The config digest does not cover the controller factory: restoring
-    /// into an env whose factory builds controllers with other gains is
-    /// accepted and then runs with those gains.
     pub fn restore(&mut self, bytes: &[u8]) -> Result<(), EnvError> {
         let state: EnvState = snapshot::decode(self.digest, bytes)?;
         let episode = state.episode.map(|s| self.resume(s)).transpose()?;
@@ -986,7 +961,7 @@ impl Env {
             RunError::Sim(SimError::Snapshot(e)) => invalid("episode.run.sim", e),
             other => unresumable(other.to_string()),
         })?;
-        let mut controller = self.controller()?;
+        let mut controller = self.controller();
         if let Some(c) = controller.as_mut() {
             c.set_state(&s.controller)
                 .map_err(|e| unresumable(format!("episode.controller: {e}")))?;

@@ -12,7 +12,6 @@ use std::sync::mpsc::{Receiver, TryRecvError};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use baselines::factory::Controllers;
 use env_core::batch::{AutoresetMode, Batch};
 use env_core::env::{ACTION_LEN, EnvConfig, OBS_BOUND, ResetOptions, info_columns};
 use env_core::metrics::metric_names;
@@ -97,7 +96,6 @@ fn run(setup: Setup, jobs: Receiver<Job>) {
     let built = catch_unwind(AssertUnwindSafe(|| {
         Batch::new(
             setup.config.clone(),
-            Arc::new(Controllers::default()),
             setup.num_envs,
             setup.threads,
             setup.autoreset,

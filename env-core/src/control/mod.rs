@@ -1,7 +1,21 @@
-//! Controllers that run at the physics rate: the interface through which
-//! tensioner controllers (the paper's envelope PID, the servo PID of the
-//! `setpoint` action mode, and their rivals, all in `baselines`) set the
-//! valves before every physics step.
+//! Controllers that run at the physics rate, setting the valves before
+//! every physics step: the interface ([`TensionerController`],
+//! [`ActionController`]) and the paper's controllers that the env's action
+//! modes use, so that env-core is a complete env (as MuJoCo keeps its PID
+//! actuators in the engine).
+//!
+//! - [`pid`]: the paper's discrete PID (eq. 32), with saturation and
+//!   anti-windup.
+//! - [`servo`]: the idler-arm servo PID, and the env's `setpoint` mode.
+//! - [`envelope_pid`]: the paper's envelope PID, and the env's `residual`
+//!   mode.
+//!
+//! The rival controllers (locked is here; the road-wheel link and the
+//! Huh-style estimator) are in `baselines`.
+
+pub mod envelope_pid;
+pub mod pid;
+pub mod servo;
 
 use nalgebra::Vector2;
 
@@ -115,32 +129,22 @@ pub trait ActionController: Send {
     fn set_state(&mut self, state: &[f64]) -> Result<(), String>;
 }
 
-/// Builds the physics-rate controllers that envs need, one per env: handed
-/// to an env or a batch by whoever builds it (the server, the bench, a test),
-/// since the implementations live in `baselines`, above env-core.
-pub trait ControllerFactory: Send + Sync {
-    /// A controller for `mode` (`setpoint` or `residual`) on `vehicle`, or
-    /// an error saying why there is none.
-    fn action_controller(
-        &self,
-        mode: crate::env::ActionMode,
-        vehicle: &Vehicle,
-    ) -> Result<Box<dyn ActionController>, String>;
-}
-
-/// A factory without controllers: enough for envs in `valve` mode.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct NoControllers;
-
-impl ControllerFactory for NoControllers {
-    fn action_controller(
-        &self,
-        mode: crate::env::ActionMode,
-        _: &Vehicle,
-    ) -> Result<Box<dyn ActionController>, String> {
-        Err(format!(
-            "action mode `{mode}` needs a physics-rate controller, and none was provided: \
-             build the env with baselines' controller factory"
-        ))
+/// The controller of action mode `mode` on `vehicle`: the idler servo
+/// with [`servo::TUNED`] gains for `setpoint`, the envelope PID with
+/// [`envelope_pid::Preset::Tuned`] gains for `residual`; `None` for
+/// `valve`, which drives the spools directly.
+pub fn action_controller(
+    mode: crate::env::ActionMode,
+    vehicle: &Vehicle,
+) -> Option<Box<dyn ActionController>> {
+    use crate::env::ActionMode;
+    match mode {
+        ActionMode::Setpoint => Some(Box::new(servo::Setpoint {
+            servo: servo::IdlerServo::new(vehicle, [servo::TUNED; 2]),
+        })),
+        ActionMode::Residual => Some(Box::new(envelope_pid::Residual {
+            pid: envelope_pid::EnvelopePid::preset(vehicle, envelope_pid::Preset::Tuned),
+        })),
+        ActionMode::Valve => None,
     }
 }

@@ -2,7 +2,7 @@
 //! θ/u = 813.6 / (s (8.908e-6 s² + 1.287e-2 s + 1)) (paper.md): stable, zero
 //! steady-state error to a step, and closed-loop poles at eq. 33's roots.
 
-use baselines::pid::{DiscretePid, PidGains};
+use env_core::control::pid::{DiscretePid, PidGains};
 use nalgebra::{Complex, Matrix3, Matrix4, Matrix5, Vector3};
 
 const PLANT_GAIN: f64 = 813.6;
@@ -198,7 +198,7 @@ fn a_step_is_tracked_with_zero_steady_state_error() {
 
 #[test]
 fn saturated_output_does_not_wind_up() {
-    use baselines::pid::{DiscretePid, PidGains};
+    use env_core::control::pid::{DiscretePid, PidGains};
     let gains = PidGains {
         kp: 1.0,
         ki: 10.0,

@@ -7,12 +7,11 @@
 use std::fmt;
 use std::str::FromStr;
 
-use env_core::control::{ActionController, ControlContext, TensionerController};
-use env_core::hydraulics::Valve;
-use env_core::vehicle::{SIDES, Vehicle};
-
-use crate::pid::PidGains;
-use crate::servo::{IdlerServo, TUNED, fixed};
+use super::pid::PidGains;
+use super::servo::{IdlerServo, TUNED, fixed};
+use super::{ActionController, ControlContext, TensionerController};
+use crate::hydraulics::Valve;
+use crate::vehicle::{SIDES, Vehicle};
 
 /// θref is recomputed this often (s). Paper: 2e-2.
 pub const REFERENCE_PERIOD: f64 = 0.02;
@@ -28,7 +27,7 @@ pub enum Preset {
     /// they were found for the paper's plant, whose input unit is not
     /// stated, so on this vehicle's spool in metres they act differently.
     Paper,
-    /// Gains for this vehicle ([`crate::servo::TUNED`]).
+    /// Gains for this vehicle ([`super::servo::TUNED`]).
     #[default]
     Tuned,
 }

@@ -3,12 +3,11 @@
 //! leakage feed-forward, output saturation and anti-windup. The envelope
 //! PID and the env's `setpoint` mode are built on it.
 
-use env_core::Side;
-use env_core::control::{ActionController, ControlContext};
-use env_core::hydraulics::Valve;
-use env_core::vehicle::{SIDES, Vehicle};
-
-use crate::pid::{DiscretePid, PidGains};
+use super::pid::{DiscretePid, PidGains};
+use super::{ActionController, ControlContext};
+use crate::Side;
+use crate::hydraulics::Valve;
+use crate::vehicle::{SIDES, Vehicle};
 
 /// Opening the spool (positive) fills the cylinder, which extends it, and a
 /// longer cylinder turns the arm to a smaller θ (dL1/dθ < 0 over the whole
@@ -16,7 +15,7 @@ use crate::pid::{DiscretePid, PidGains};
 pub const PLANT_SIGN: f64 = -1.0;
 
 /// Gains for this vehicle, u in metres of spool per radian of θ error:
-/// the genetic-algorithm search of [`crate::tune`],
+/// the genetic-algorithm search of baselines' `tune`,
 /// `tensiongym-sim tune --seed 1 --out baselines/gains/tuned.toml` (16
 /// candidates, 10 generations, 337 s on this project's 2-core machine;
 /// the record is in `baselines/gains/tuned.toml`), rounded to 4 digits.
