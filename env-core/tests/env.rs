@@ -369,7 +369,10 @@ fn config_errors_name_the_field() {
     assert_eq!(c.action_mode, ActionMode::Residual);
     assert_eq!(c.control_period, 0.02);
     // env-core builds the controller of every mode itself.
-    assert_eq!(Env::new(c).unwrap().config().action_mode, ActionMode::Residual);
+    assert_eq!(
+        Env::new(c).unwrap().config().action_mode,
+        ActionMode::Residual
+    );
 }
 
 #[test]

@@ -73,3 +73,28 @@ fn steps_and_counts_that_ask_for_unbounded_work_are_rejected() {
     let most = format!(r#"{{"scenario": {{"kind": "train", "max_bumps": {MAX_BUMPS}}}}}"#);
     EnvConfig::from_json(&most).unwrap();
 }
+
+#[test]
+fn contact_and_track_limits_name_the_field() {
+    for (text, expected) in [
+        (
+            "[contact]\nfriction_max_slope = 0\n",
+            "contact.friction_max_slope = 0",
+        ),
+        (
+            "[contact]\nfriction_max_slope = nan\n",
+            "contact.friction_max_slope",
+        ),
+        (
+            "[contact]\nderail_gap = -0.01\n",
+            "contact.derail_gap = -0.01",
+        ),
+        (
+            "[track]\nshoes = 70000\n",
+            "track.shoes = 70000: at most 1000",
+        ),
+    ] {
+        let e = VehicleParams::from_toml(text).unwrap_err();
+        assert!(e.to_string().contains(expected), "{text}: {e}");
+    }
+}

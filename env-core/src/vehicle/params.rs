@@ -374,6 +374,10 @@ impl IdlerArmParams {
     }
 }
 
+/// Most shoes a track may have (far below the `u16` the contact candidate
+/// lists index them with).
+pub const MAX_SHOES: usize = 1000;
+
 impl TrackParams {
     pub fn validate(&self) -> Result<(), ParamError> {
         if self.shoes < 10 {
@@ -381,6 +385,16 @@ impl TrackParams {
                 "track.shoes",
                 self.shoes as f64,
                 "a loop needs at least 10 shoes",
+            ));
+        }
+        if self.shoes > MAX_SHOES {
+            return Err(error::out_of_range(
+                "track.shoes",
+                self.shoes as f64,
+                format!(
+                    "at most {MAX_SHOES}: tracked vehicles have about 60–120 a side, and the \
+                     work of every physics step grows with the count"
+                ),
             ));
         }
         error::positive("track.shoe_mass", self.shoe_mass)?;
@@ -423,7 +437,9 @@ impl ContactParams {
         error::positive(
             "contact.friction_regularisation",
             self.friction_regularisation,
-        )
+        )?;
+        error::positive("contact.friction_max_slope", self.friction_max_slope)?;
+        error::positive("contact.derail_gap", self.derail_gap)
     }
 }
 
