@@ -110,7 +110,7 @@ fn spool_commands_saturate_at_the_valve_range() {
         },
         0.0,
     );
-    assert_eq!(under.load_pressure, -full.load_pressure);
+    assert_eq!(under.column, -full.column);
 }
 
 #[test]

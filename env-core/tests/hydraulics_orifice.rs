@@ -112,13 +112,13 @@ fn run(
         params: p,
         valve,
         cylinder_velocity: velocity,
-        y: [p0, 0.0],
+        y: [p.column(p0), 0.0],
     };
     for k in 0..(t_end / h).round() as usize {
         rk4.step(&mut unit, k as f64 * h, h);
-        each((k + 1) as f64 * h, unit.y[0]);
+        each((k + 1) as f64 * h, p.load_pressure(unit.y[0]));
     }
-    unit.y[0]
+    p.load_pressure(unit.y[0])
 }
 
 #[test]
@@ -214,11 +214,13 @@ fn a_locked_column_pushed_in_rises_as_the_bulk_modulus_says() {
 }
 
 #[test]
-fn the_pressure_rate_keeps_each_chambers_oil_account() {
+fn the_column_rate_keeps_each_chambers_oil_account() {
     // Each chamber (Vt/2, bulk modulus βe) gains pressure at
     // (2 βe / Vt) × its net inflow; a chamber at p_v stays there. p_L's
     // rate is A's minus B's: re-computed here from the edge flows, the
     // piston's swept flow, the leakage and the relief, chamber by chamber.
+    // The state's coordinate s moves as p_L while both chambers hold
+    // liquid and twice as fast past cavitation (ds/dp_L = 2 there).
     let p = HydraulicParams::orifice();
     let o = orifice_of(&p).clone();
     let mut rng = ChaCha8Rng::seed_from_u64(18);
@@ -237,10 +239,10 @@ fn the_pressure_rate_keeps_each_chambers_oil_account() {
         let c = o.chambers(pl);
         let expected = if c.b <= o.vapour_pressure && pl > o.cavitation_load_pressure() {
             cavitated += 1;
-            dp_a
+            2.0 * dp_a
         } else if c.a <= o.vapour_pressure && pl < -o.cavitation_load_pressure() {
             cavitated += 1;
-            -dp_b
+            -2.0 * dp_b
         } else {
             liquid += 1;
             // Both liquid: eq. 6, (4 βe / Vt)(Q_L − A dL1/dt − C_l p_L − relief).
@@ -250,7 +252,7 @@ fn the_pressure_rate_keeps_each_chambers_oil_account() {
                     - o.leakage_coeff * pl
                     - p.relief_flow(pl))
         };
-        let got = p.rates(&at(pl), open(x), vel).load_pressure;
+        let got = p.rates(&at(pl), open(x), vel).column;
         assert!(
             (got - expected).abs() <= 1e-9 * expected.abs().max(1e6),
             "p_L {pl}, x {x}, v {vel}: {got} vs {expected}"
@@ -301,9 +303,9 @@ fn the_paper_preset_is_todays_model_bit_for_bit() {
         let pl = -50e6 + 100e6 * rng.random::<f64>();
         let x = p.spool_max * (2.0 * rng.random::<f64>() - 1.0);
         let vel = 2.0 * rng.random::<f64>() - 1.0;
-        let got = p.rates(&at(pl), open(x), vel).load_pressure;
+        let got = p.rates(&at(pl), open(x), vel).column;
         assert_eq!(got.to_bits(), today(pl, x, vel).to_bits());
-        let locked = p.rates(&at(pl), Valve::Locked, vel).load_pressure;
+        let locked = p.rates(&at(pl), Valve::Locked, vel).column;
         let locked_today =
             4.0 * p.bulk_modulus / p.oil_volume * (-p.relief_flow(pl) - p.piston_area * vel);
         assert_eq!(locked.to_bits(), locked_today.to_bits());
@@ -448,4 +450,41 @@ fn an_env_with_the_orifice_valve_snapshots_and_continues_bit_identically() {
     let mut restored = Env::valve_mode(config).unwrap();
     restored.restore(&bytes).unwrap();
     assert_eq!(original, steps(&mut restored));
+}
+
+#[test]
+fn a_locked_column_driven_across_cavitation_returns_to_its_pressure() {
+    // The piston swings ±0.88 mm about the pretension at 7.5 Hz, so p_L
+    // passes the +15.8 MPa of cavitation twice a cycle. A shut column's p_L
+    // is a function of the piston's travel alone: after whole cycles it is
+    // back where it started. Stepped explicitly at the vehicle's 1/3000 s,
+    // as the vehicle's integrator steps it. Integrating p_L itself, whose
+    // rate halves at the bound, each crossing step took the wrong rate for
+    // part of the step, and the column drifted.
+    let p = HydraulicParams::orifice();
+    let o = orifice_of(&p).clone();
+    let p0 = OPERATING_LOAD_PRESSURE;
+    let k_both = p.pressure_per_volume() * p.piston_area;
+    let (stroke, omega) = (8e6 / k_both, 2.0 * std::f64::consts::PI * 7.5);
+    let (h, per_cycle, cycles) = (1.0 / 3000.0, 400, 100);
+    let mut unit = HydraulicUnit {
+        params: &p,
+        valve: Valve::Locked,
+        cylinder_velocity: 0.0,
+        y: [p.column(p0), 0.0],
+    };
+    let (mut dy, mut highest) = (Vec::new(), f64::NEG_INFINITY);
+    for k in 0..per_cycle * cycles {
+        // Pushed in first: dL1/dt = −stroke ω cos(ω t).
+        unit.cylinder_velocity = -stroke * omega * (omega * k as f64 * h).cos();
+        env_core::integrate::Ode::rates(&mut unit, 0.0, &mut dy);
+        unit.y[0] += h * dy[0];
+        highest = highest.max(p.load_pressure(unit.y[0]));
+    }
+    assert!(highest > o.cavitation_load_pressure() + 1e6, "{highest}");
+    let end = p.load_pressure(unit.y[0]);
+    assert!(
+        (end - p0).abs() < 1e3,
+        "p_L {end} Pa after {cycles} cycles, from {p0}"
+    );
 }

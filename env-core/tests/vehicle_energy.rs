@@ -180,7 +180,7 @@ fn forces_are_the_gradient(params: VehicleParams, settled: Vec<f64>) {
     y[HULL_PITCH] += 0.01;
     y[env_core::vehicle::layout::HULL_ROLL] += 0.01;
     for side in SIDES {
-        y[layout.load_pressure(side)] = 0.0;
+        y[layout.oil_column(side)] = 0.0;
         if layout.compliant_drive {
             // Twist the final drives by 2 mrad either way.
             y[layout.engine(side)] += 2e-3 * env_core::vehicle::side_sign(side);

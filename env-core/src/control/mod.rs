@@ -56,7 +56,8 @@ impl ControlContext<'_> {
 
     /// p_L (Pa).
     pub fn load_pressure(&self, side: Side) -> f64 {
-        self.state[self.vehicle.layout().load_pressure(side)]
+        let column = self.state[self.vehicle.layout().oil_column(side)];
+        self.vehicle.params().hydraulics.load_pressure(column)
     }
 
     /// Road-arm angle from its design angle at `station` 1 … 6, positive

@@ -1,8 +1,9 @@
 //! The tensioner's hydraulic unit: a servo valve feeding a symmetric cylinder
 //! (paper Fig. 2, eqs 5–8), as a small ODE subsystem.
 //!
-//! State: the load pressure p_L (Pa) and, when a spool lag is configured, the
-//! spool displacement v (m). Inputs: the spool command (m) and the cylinder's
+//! State: the oil column's coordinate (Pa; p_L itself in the paper's model,
+//! see [`HydraulicParams::load_pressure`]) and, when a spool lag is
+//! configured, the spool displacement v (m). Inputs: the spool command (m) and the cylinder's
 //! extension rate dL1/dt (m/s).
 //!
 //! Two models, chosen by [`HydraulicParams::model`]:
@@ -119,21 +120,23 @@ pub enum Valve {
     Locked,
 }
 
-/// The hydraulic unit's state.
+/// The hydraulic unit's state, as the forces read it.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct HydraulicState {
-    /// p_L, load pressure across the piston (Pa).
+    /// p_L, load pressure across the piston (Pa), converted from the
+    /// column's coordinate ([`HydraulicParams::state`]).
     pub load_pressure: f64,
     /// v, spool displacement (m). Integrated only with a spool lag; otherwise
     /// [`HydraulicParams::spool`] sets it from the command.
     pub spool: f64,
 }
 
-/// Time derivatives of [`HydraulicState`].
+/// Time derivatives of the unit's integrated state.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct HydraulicRates {
-    /// dp_L/dt (Pa/s).
-    pub load_pressure: f64,
+    /// The column coordinate's rate (Pa/s): dp_L/dt in the paper's model,
+    /// ds/dt ([`OrificeParams::column_rate`]) in the orifice model.
+    pub column: f64,
     /// dv/dt (m/s).
     pub spool: f64,
 }
@@ -189,6 +192,34 @@ impl HydraulicParams {
             o.validate()?;
         }
         Ok(())
+    }
+
+    /// p_L (Pa) from the oil column's coordinate, the unit's slot in the
+    /// state: the same number in the paper's model, whose p_L is its
+    /// state; [`OrificeParams::load_pressure`] in the orifice model.
+    pub fn load_pressure(&self, column: f64) -> f64 {
+        match &self.model {
+            HydraulicModel::Paper => column,
+            HydraulicModel::Orifice(o) => o.load_pressure(column),
+        }
+    }
+
+    /// The column coordinate (Pa) of load pressure `p_l`: the inverse of
+    /// [`Self::load_pressure`].
+    pub fn column(&self, p_l: f64) -> f64 {
+        match &self.model {
+            HydraulicModel::Paper => p_l,
+            HydraulicModel::Orifice(o) => o.column(p_l),
+        }
+    }
+
+    /// The state the forces read, from the column coordinate and the spool
+    /// as integrated.
+    pub fn state(&self, column: f64, spool: f64) -> HydraulicState {
+        HydraulicState {
+            load_pressure: self.load_pressure(column),
+            spool,
+        }
     }
 
     /// 4 βe / Vt, the oil's pressure stiffness per unit of flow (Pa/m³).
@@ -259,16 +290,13 @@ impl HydraulicParams {
             }
             _ => 0.0,
         };
-        let load_pressure = match &self.model {
+        let column = match &self.model {
             HydraulicModel::Paper => self.paper_pressure_rate(state, valve, cylinder_velocity),
             HydraulicModel::Orifice(o) => {
-                self.orifice_pressure_rate(o, state, valve, cylinder_velocity)
+                self.orifice_column_rate(o, state, valve, cylinder_velocity)
             }
         };
-        HydraulicRates {
-            load_pressure,
-            spool,
-        }
+        HydraulicRates { column, spool }
     }
 
     /// dp_L/dt of the paper's model (Pa/s).
@@ -291,11 +319,11 @@ impl HydraulicParams {
         self.pressure_per_volume() * net_flow
     }
 
-    /// dp_L/dt of the orifice model (Pa/s): eq. 6 per chamber, the valve's
+    /// ds/dt of the orifice model (Pa/s): eq. 6 per chamber, the valve's
     /// edge flows in, the swept flow, leakage and relief from A to B. A
     /// locked valve passes nothing and, as in the paper's fixed tensioner,
     /// leaks nothing.
-    fn orifice_pressure_rate(
+    fn orifice_column_rate(
         &self,
         o: &OrificeParams,
         state: &HydraulicState,
@@ -311,7 +339,7 @@ impl HydraulicParams {
             Valve::Locked => ((0.0, 0.0), 0.0),
         };
         let outflow = self.piston_area * cylinder_velocity + leakage + self.relief_flow(p_l);
-        o.pressure_rate(p_l, edges, outflow, self.pressure_per_volume())
+        o.column_rate(o.column(p_l), edges, outflow, self.pressure_per_volume())
     }
 
     /// The spool opening (m) that holds `load_pressure` steady with the

@@ -16,12 +16,19 @@
 //! flow is the textbook Q_L = Cd w x sqrt((p_s − p_r − sgn(x) p_L) / ρ).
 //!
 //! Cavitation: no chamber falls below the vapour pressure p_v. Past
-//! |p_L| = 2 (p_m − p_v) the expanding chamber holds p_v (its vapour takes
-//! up the volume) and only the other chamber, of volume Vt/2, is
+//! |p_L| = p_c = 2 (p_m − p_v) the expanding chamber holds p_v (its vapour
+//! takes up the volume) and only the other chamber, of volume Vt/2, is
 //! compressed: p_L then changes at half the rate, 2 βe / Vt per unit of
 //! flow, and the force is what that one chamber can give. The vapour is
 //! gone again when the piston returns to where it formed, so the column
 //! stays elastic; dissolved-air release, which needs a state, is left out.
+//!
+//! The state is not p_L but the column coordinate s ([`OrificeParams::column`]),
+//! (4 βe / Vt) × the oil displaced, which is linear in the piston's travel
+//! on both sides of p_c. Integrating p_L itself, whose rate halves at p_c,
+//! let every step that crossed p_c take the wrong rate for part of it: a
+//! locked column driven across p_c by the road crept by a few mrad of
+//! idler angle over 40 s (the README's "orifice" entry).
 
 use serde::{Deserialize, Serialize};
 
@@ -207,30 +214,55 @@ impl OrificeParams {
         0.5 * (into_a + out_of_b)
     }
 
-    /// dp_L/dt (Pa/s) given the valve's edge flows and `outflow` (m³/s),
-    /// the flow that leaves chamber A for chamber B other than through the
-    /// valve (the piston's swept flow A dL1/dt, leakage, relief), with
-    /// `pressure_per_volume` = 4 βe / Vt. Each chamber of volume Vt/2 obeys
-    /// dp/dt = (2 βe / Vt) · net inflow (eq. 6 per chamber); a cavitated
-    /// chamber's pressure stays at p_v.
-    pub fn pressure_rate(
+    /// The column coordinate s (Pa) at load pressure `p_l`: p_L within
+    /// ±p_c, and ±p_c + 2 (p_L ∓ p_c) beyond, where a unit of displaced oil
+    /// moves p_L half as much. ds/dt is (4 βe / Vt) × the net flow on both
+    /// sides of p_c, so a shut column's s follows the piston exactly.
+    pub fn column(&self, p_l: f64) -> f64 {
+        let p_c = self.cavitation_load_pressure();
+        if p_l.abs() <= p_c {
+            p_l
+        } else {
+            (2.0 * p_l.abs() - p_c).copysign(p_l)
+        }
+    }
+
+    /// The load pressure p_L (Pa) at column coordinate `s`: the inverse of
+    /// [`Self::column`].
+    pub fn load_pressure(&self, s: f64) -> f64 {
+        let p_c = self.cavitation_load_pressure();
+        if s.abs() <= p_c {
+            s
+        } else {
+            (0.5 * (s.abs() + p_c)).copysign(s)
+        }
+    }
+
+    /// ds/dt (Pa/s) at column coordinate `s` given the valve's edge flows
+    /// and `outflow` (m³/s), the flow that leaves chamber A for chamber B
+    /// other than through the valve (the piston's swept flow A dL1/dt,
+    /// leakage, relief), with `pressure_per_volume` = 4 βe / Vt. Each
+    /// chamber of volume Vt/2 obeys dp/dt = (2 βe / Vt) · net inflow
+    /// (eq. 6 per chamber); a cavitated chamber's pressure stays at p_v,
+    /// and s moves twice as fast as p_L there.
+    pub fn column_rate(
         &self,
-        p_l: f64,
+        s: f64,
         (into_a, out_of_b): (f64, f64),
         outflow: f64,
         pressure_per_volume: f64,
     ) -> f64 {
         let half = 0.5 * pressure_per_volume;
-        let c = self.chambers(p_l);
         let rate_a = half * (into_a - outflow);
         let rate_b = half * (outflow - out_of_b);
-        let floor = self.vapour_pressure;
-        match (c.a <= floor, c.b <= floor) {
-            // B holds vapour: p_L = p_A − p_v follows A (while B's vapour
-            // would not collapse, i.e. while p_L stays past the bound).
-            (false, true) if p_l > self.cavitation_load_pressure() => rate_a,
-            (true, false) if p_l < -self.cavitation_load_pressure() => -rate_b,
-            _ => rate_a - rate_b,
+        let p_c = self.cavitation_load_pressure();
+        if s > p_c {
+            // B holds vapour: p_L = p_A − p_v follows A.
+            2.0 * rate_a
+        } else if s < -p_c {
+            -2.0 * rate_b
+        } else {
+            rate_a - rate_b
         }
     }
 

@@ -121,7 +121,7 @@ impl Vehicle {
             let (lo, hi) = p.tensioner.theta_range();
             let over = (theta - hi).max(0.0) + (theta - lo).min(0.0);
             e.suspension += 0.5 * p.idler_arm.stop_stiffness * over * over;
-            let pressure = y[layout.load_pressure(side)];
+            let pressure = p.hydraulics.load_pressure(y[layout.oil_column(side)]);
             e.oil += p.hydraulics.oil_energy(pressure);
             if layout.compliant_drive {
                 let (twist, _) = super::drive_line::twist(layout, q, v, side);

@@ -7,7 +7,8 @@
 //! bodies' x, z, angle; the idler-arm body's x, z, angle; the sprocket angle.
 //! With the compliant drive line q ends with each side's engine-side angle ψ,
 //! left then right ([`super::drive_line`]); with the rigid one it has none.
-//! h holds, per side, the load pressure p_L and the spool displacement.
+//! h holds, per side, the oil column's coordinate (p_L in the paper's
+//! hydraulics) and the spool displacement.
 
 use crate::Side;
 use crate::running_gear::ROAD_WHEELS;
@@ -69,13 +70,15 @@ impl Layout {
     pub const fn engine(self, side: Side) -> usize {
         HULL_DOF + 2 * self.side_dof() + side as usize
     }
-    /// p_L of `side` in y.
-    pub const fn load_pressure(self, side: Side) -> usize {
+    /// The oil column's coordinate of `side` in y: p_L in the paper's
+    /// hydraulics; [`crate::hydraulics::HydraulicParams::load_pressure`]
+    /// converts.
+    pub const fn oil_column(self, side: Side) -> usize {
         2 * self.nq() + 2 * side as usize
     }
     /// Spool displacement of `side` in y.
     pub const fn spool(self, side: Side) -> usize {
-        self.load_pressure(side) + 1
+        self.oil_column(side) + 1
     }
     /// Whether coordinate `k` of q is an angle (rad), not a position (m).
     pub fn is_angle(self, k: usize) -> bool {

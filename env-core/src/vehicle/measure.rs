@@ -256,7 +256,7 @@ impl Vehicle {
         let wheel_contact = wheel_gaps.map(|g| g < CONTACT_GAP);
         let idler_gap = probe.wheel_gap[s][IDLER_CIRCLE];
         let derail = p.contact.derail_gap;
-        let load_pressure = y[layout.load_pressure(side)];
+        let load_pressure = p.hydraulics.load_pressure(y[layout.oil_column(side)]);
         SideMeasurements {
             envelope_length,
             envelope_error: envelope_length - self.l0,

@@ -174,7 +174,7 @@ pub fn design_state(
             })
             .map_or(0.0, |pin| (pin.y - hub.y).atan2(pin.x - hub.x));
         y[layout.sprocket(side)] = bottom;
-        y[layout.load_pressure(side)] = load_pressure;
+        y[layout.oil_column(side)] = vehicle.params().hydraulics.column(load_pressure);
     }
     if layout.compliant_drive {
         super::drive_line::untwist(layout, &mut y);

@@ -130,7 +130,7 @@ pub fn settle_flat(vehicle: &Vehicle) -> Result<Vec<f64>, SettleError> {
         for (s, side) in SIDES.into_iter().enumerate() {
             let y = data.state();
             let theta = y[layout.idler(side)[2]] - y[HULL_PITCH];
-            let pressure = y[layout.load_pressure(side)];
+            let pressure = p.hydraulics.load_pressure(y[layout.oil_column(side)]);
             data.inputs.valve[s] = Valve::Open {
                 spool_command: p.hydraulics.holding_spool(pressure)
                     + HOLD_GAIN * (theta - p.tensioner.theta0),

@@ -137,7 +137,8 @@ pub fn reference_vehicle() -> Arc<env_core::vehicle::Vehicle> {
 }
 
 /// The hydraulic unit alone, its cylinder moving at a set velocity, as an
-/// ODE in (p_L, spool).
+/// ODE in (the oil column's coordinate, spool): `y[0]` is p_L in the
+/// paper's model (`params.load_pressure` converts in general).
 pub struct HydraulicUnit<'a> {
     pub params: &'a env_core::hydraulics::HydraulicParams,
     pub valve: env_core::hydraulics::Valve,
@@ -151,12 +152,9 @@ impl env_core::integrate::Ode for HydraulicUnit<'_> {
     }
 
     fn rates(&mut self, _: f64, dy: &mut Vec<f64>) {
-        let s = env_core::hydraulics::HydraulicState {
-            load_pressure: self.y[0],
-            spool: self.y[1],
-        };
+        let s = self.params.state(self.y[0], self.y[1]);
         let r = self.params.rates(&s, self.valve, self.cylinder_velocity);
         dy.clear();
-        dy.extend([r.load_pressure, r.spool]);
+        dy.extend([r.column, r.spool]);
     }
 }

@@ -14,7 +14,6 @@ use nalgebra::Vector2;
 
 use super::suspension::PinnedPoint;
 use super::{Inputs, SideView};
-use crate::hydraulics::HydraulicState;
 use crate::vehicle::layout::HULL_PITCH;
 use crate::vehicle::{SIDES, Vehicle};
 
@@ -62,7 +61,7 @@ impl Vehicle {
     }
 
     /// The hydraulic states' rates for state `y` (eqs 3, 5–8), into `out`
-    /// (p_L and spool rates per side, left then right).
+    /// (the oil column's and the spool's rates per side, left then right).
     pub fn hydraulic_rates(&self, y: &[f64], inputs: &Inputs, out: &mut [f64]) {
         let layout = self.layout();
         let nq = layout.nq();
@@ -71,16 +70,15 @@ impl Vehicle {
             let ia = layout.idler(side)[2];
             let theta = y[ia] - y[HULL_PITCH];
             let theta_rate = y[nq + ia] - y[nq + HULL_PITCH];
-            let state = HydraulicState {
-                load_pressure: y[layout.load_pressure(side)],
-                spool: y[layout.spool(side)],
-            };
+            let state = p
+                .hydraulics
+                .state(y[layout.oil_column(side)], y[layout.spool(side)]);
             let rates = p.hydraulics.rates(
                 &state,
                 inputs.valve[s],
                 p.tensioner.cylinder_velocity(theta, theta_rate),
             );
-            out[2 * s] = rates.load_pressure;
+            out[2 * s] = rates.column;
             out[2 * s + 1] = rates.spool;
         }
     }

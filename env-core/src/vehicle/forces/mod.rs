@@ -159,10 +159,7 @@ impl Vehicle {
                 frame: HullFrame::new(self, q, v, side),
                 q,
                 v,
-                hydraulic: HydraulicState {
-                    load_pressure: h[2 * s],
-                    spool: h[2 * s + 1],
-                },
+                hydraulic: p.hydraulics.state(h[2 * s], h[2 * s + 1]),
                 inputs,
                 road,
                 candidates,
@@ -181,10 +178,9 @@ impl Vehicle {
         self.hydraulic_rates(y, inputs, &mut dy[2 * nq..]);
         if let Some(pr) = probe {
             for (s, side) in SIDES.into_iter().enumerate() {
-                let state = HydraulicState {
-                    load_pressure: y[layout.load_pressure(side)],
-                    spool: y[layout.spool(side)],
-                };
+                let state = p
+                    .hydraulics
+                    .state(y[layout.oil_column(side)], y[layout.spool(side)]);
                 pr.spool[s] = p.hydraulics.spool(&state, inputs.valve[s]);
             }
         }
