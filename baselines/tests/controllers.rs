@@ -5,19 +5,69 @@ use std::sync::Arc;
 use baselines::road_wheel::{HuhEstimated, Link, Sensitivities};
 use env_core::VehicleParams;
 use env_core::control::envelope_pid::{EnvelopePid, Preset};
-use env_core::control::{Locked, TensionerController};
+use env_core::control::{ControlContext, Locked, TensionerController};
+use env_core::road;
 use env_core::scenario::ScenarioSpec;
-use env_core::vehicle::Vehicle;
+use env_core::vehicle::drive::Brake;
+use env_core::vehicle::measure::Measurements;
 use env_core::vehicle::run::Run;
+use env_core::vehicle::{Data, Inputs, Vehicle, settle};
+
+/// Physics steps in `seconds` at the default step.
+fn steps(seconds: f64) -> usize {
+    (seconds / VehicleParams::default().integration.step).round() as usize
+}
 
 fn vehicle() -> Vehicle {
     Vehicle::new(VehicleParams::default()).unwrap()
 }
 
-/// Creeping at 0.1 km/h on flat ground: to the tensioner, a static vehicle.
-fn parked(vehicle: Vehicle) -> Run {
-    let spec = ScenarioSpec::flat(0.1, 100.0);
-    Run::start(Arc::new(vehicle), spec.build().unwrap()).unwrap()
+/// The settled vehicle on flat ground with the parking brake on its
+/// sprockets, as the settle holds it: a static vehicle. (Creeping at 0.1
+/// km/h would not do: the arc teeth let the chain roll at the speed asked,
+/// and θref follows the chain's phase round the wheels.)
+struct Parked {
+    vehicle: Arc<Vehicle>,
+    data: Data,
+    brake: Brake,
+}
+
+impl Parked {
+    fn new(vehicle: Vehicle) -> Self {
+        let y = vehicle.rest_state().unwrap().to_vec();
+        let brake = settle::parking_brake(&vehicle, &y).unwrap();
+        let road = Arc::new(road::flat(1000.0).unwrap());
+        let data = Data::new(&vehicle, road, y).unwrap();
+        Self {
+            vehicle: Arc::new(vehicle),
+            data,
+            brake,
+        }
+    }
+
+    fn context(&self) -> ControlContext<'_> {
+        ControlContext {
+            vehicle: &self.vehicle,
+            state: self.data.state(),
+            time: self.data.time(),
+            step: self.vehicle.params().integration.step,
+        }
+    }
+
+    fn step_with(&mut self, controller: &mut dyn TensionerController) {
+        let valve = controller.valves(&self.context());
+        let drive_torque = self.brake.torques(self.vehicle.layout(), self.data.state());
+        self.data.inputs = Inputs {
+            valve,
+            drive_torque,
+            ..Inputs::default()
+        };
+        self.vehicle.step(&mut self.data).unwrap();
+    }
+
+    fn measure(&mut self) -> Measurements {
+        self.vehicle.measure(&mut self.data)
+    }
 }
 
 #[test]
@@ -27,12 +77,12 @@ fn envelope_pid_drives_theta_to_a_constant_theta_ref() {
     let mut v = vehicle();
     v.l0 += 0.01;
     let mut pid = EnvelopePid::preset(&v, Preset::Tuned);
-    let mut run = parked(v);
-    let theta0 = run.vehicle().params().tensioner.theta0;
+    let theta0 = v.params().tensioner.theta0;
+    let mut run = Parked::new(v);
     let mut refs = Vec::new();
-    for step in 0..20_000 {
-        run.step_with(&mut pid).unwrap();
-        if step >= 15_000 && step % 500 == 0 {
+    for step in 0..steps(4.0) {
+        run.step_with(&mut pid);
+        if step >= steps(3.0) && step % steps(0.05) == 0 {
             let c = run.context();
             let theta_ref = pid.theta_ref();
             refs.push(theta_ref[0]);
@@ -66,24 +116,31 @@ fn envelope_pid_drives_theta_to_a_constant_theta_ref() {
 fn locked_tensioner_moves_only_by_the_oils_compliance() {
     // Valve closed, no leakage: the oil column is a spring k_oil = 4 βe A² / Vt
     // at the piston (eqs 6–8), so the cylinder's length changes by exactly
-    // −ΔF_p / k_oil, until the relief valve cracks and lets oil out.
+    // −ΔF_p / k_oil (the paper's model), until the relief valve cracks and
+    // lets oil out. The orifice model's column coordinate s moves as p_L
+    // with both chambers liquid and twice as fast past cavitation, where
+    // one chamber alone is compressed: the length changes by −A Δs / k_oil.
     let params = VehicleParams::default();
     let mut run = Run::new(params.clone(), &ScenarioSpec::obstacles()).unwrap();
-    let k_oil = params.hydraulics.oil_stiffness();
-    let relief = params.hydraulics.relief_pressure;
+    let h = &params.hydraulics;
+    let (k_oil, area, relief) = (h.oil_stiffness(), h.piston_area, h.relief_pressure);
     let start = run.measure();
     let mut largest: f64 = 0.0;
     let mut checked = 0;
-    'run: for step in 0..100_000 {
+    'run: for step in 0..steps(10.0) {
         run.step_with(&mut Locked).unwrap();
-        if step % 100 == 0 {
-            let m = run.measure();
+        let m = run.measure();
+        if m.sides
+            .iter()
+            .any(|s| s.load_pressure.abs() >= 0.99 * relief)
+        {
+            break 'run;
+        }
+        if step % steps(0.01) == 0 {
             for (s, s0) in m.sides.iter().zip(&start.sides) {
-                if s.load_pressure.abs() >= 0.99 * relief {
-                    break 'run;
-                }
                 let stroke = s.cylinder_length - s0.cylinder_length;
-                let spring = -(s.cylinder_force - s0.cylinder_force) / k_oil;
+                let column = h.column(s.load_pressure) - h.column(s0.load_pressure);
+                let spring = -area * column / k_oil;
                 largest = largest.max(stroke.abs());
                 assert!(
                     (stroke - spring).abs() <= 0.02 * largest + 1e-7,
@@ -103,7 +160,14 @@ fn locked_tensioner_moves_only_by_the_oils_compliance() {
 
 #[test]
 fn link_follows_its_function() {
-    let v = vehicle();
+    // The paper's linear valve, which pushes at any pressure: the orifice
+    // valve cannot raise p_L past its 15.7 MPa supply, so over the bumps
+    // the idler falls further behind θ0 + G φ1 (RMS 12 % of the swing
+    // against 9 %). This checks the controller's law, not the valve's
+    // limits.
+    let mut params = VehicleParams::default();
+    params.hydraulics = env_core::hydraulics::HydraulicParams::paper();
+    let v = Vehicle::new(params.clone()).unwrap();
     let mut link = Link::new(&v).unwrap();
     let sens = Sensitivities::of(&v).unwrap();
     // The ratio holds L to first order: vehicle.md's dL/dθ, and a first
@@ -111,13 +175,13 @@ fn link_follows_its_function() {
     assert!((sens.idler - (-0.365)).abs() < 0.005, "{}", sens.idler);
     assert!(sens.first_arm > 0.0, "∂L/∂φ1 = {}", sens.first_arm);
     assert!((link.ratio - (-sens.first_arm / sens.idler)).abs() < 1e-12);
-    let mut run = Run::new(VehicleParams::default(), &ScenarioSpec::obstacles()).unwrap();
+    let mut run = Run::new(params, &ScenarioSpec::obstacles()).unwrap();
     let mut sq = 0.0;
     let mut n = 0.0;
     let mut phi_max: f64 = 0.0;
-    for step in 0..80_000 {
+    for step in 0..steps(8.0) {
         run.step_with(&mut link).unwrap();
-        if step > 20_000 && step % 100 == 0 {
+        if step > steps(2.0) && step % steps(0.01) == 0 {
             let c = run.context();
             for side in env_core::vehicle::SIDES {
                 let phi = c.arm_angle(side, 1).unwrap();
@@ -130,10 +194,13 @@ fn link_follows_its_function() {
     }
     let rms = (sq / n).sqrt();
     // Over the bumps the first arm swings by tenths of a radian; the idler
-    // follows θ0 + G φ1 within a few per cent of that swing.
+    // follows θ0 + G φ1 within a tenth of that swing. The servo's gains are
+    // the envelope PID's, tuned for model version 3 to a crossover near
+    // 30 rad/s (Kp = 0.0105 m/rad): it lags each bump's rise by 9 % of the
+    // swing, RMS. A wrong ratio or sign would miss by the whole swing.
     assert!(phi_max > 0.1, "first arm swung only {phi_max} rad");
     assert!(
-        rms < 0.05 * link.ratio.abs() * phi_max,
+        rms < 0.1 * link.ratio.abs() * phi_max,
         "θ − (θ0 + G φ1): {rms} rad RMS"
     );
 }
@@ -149,10 +216,10 @@ fn huh_estimate_follows_the_tension_while_the_first_wheel_climbs() {
     let mut huh = HuhEstimated::new(&v).unwrap();
     let mut run = Run::new(VehicleParams::default(), &ScenarioSpec::obstacles()).unwrap();
     let mut samples = Vec::new();
-    for step in 0..80_000 {
+    for step in 0..steps(8.0) {
         let _ = huh.valves(&run.context());
         run.step_with(&mut Locked).unwrap();
-        if step % 100 == 0 {
+        if step % steps(0.01) == 0 {
             let m = run.measure();
             let s = &m.sides[0];
             let tension = s.span_tensions.iter().sum::<f64>() / 5.0;

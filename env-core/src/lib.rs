@@ -62,7 +62,19 @@ pub use params::VehicleParams;
 ///   by at most 1/(2M) so that the harmonic sum is a DFT; the paper's 200 m
 ///   class-D roads move by 0.13–0.21 % of their RMS height, 1 km roads not
 ///   at all.
-pub const MODEL_VERSION: u32 = 2;
+/// - 3: issue 18's revised fast dynamics by default: the arc tooth profile
+///   (`contact.tooth_profile = arcs`), rubber tyres and pads
+///   (`contact.running_gear = rubber`), the compliant drive line
+///   (`drive.line = compliant`), the orifice valve with cavitation and a
+///   servo valve's leakage (`hydraulics.model = { orifice = … }`), the
+///   elastic ground friction at a 1/3000 s step (`integration`), isotropic
+///   left–right road coherence (`road::Coherence::default`), the reward's
+///   ride term on the ISO 2631-1 weighted signal (`reward.ride_signal =
+///   weighted`), the static tune and the envelope PID's gains re-run on
+///   that model. `VehicleParams::model_version_2()` (file
+///   `docs/presets/model-version-2.toml`) brings version 2's vehicle back.
+///   The README's "Model version 3" section lists the figures that moved.
+pub const MODEL_VERSION: u32 = 3;
 
 use serde::{Deserialize, Serialize};
 

@@ -57,6 +57,28 @@ pub enum LoadError {
 }
 
 impl VehicleParams {
+    /// The reference vehicle as model version 2 defaulted it: the notch
+    /// teeth, steel running gear, rigid drive line, the paper's hydraulics, the explicit friction at 1e-4 s, and that
+    /// model's static tune. Its runs reproduce version 2's figures bit for
+    /// bit on roads with independent tracks (`tests/test_golden_digest.py`),
+    /// so the README's version 2 figures can be re-made.
+    pub fn model_version_2() -> Self {
+        use crate::vehicle::drive_line::DriveLine;
+        use crate::vehicle::params::{FrictionUpdate, ToothProfile};
+        use crate::vehicle::rubber::RunningGear;
+        let mut p = Self::default();
+        p.hydraulics = HydraulicParams::paper();
+        p.suspension.torsion_preload = [14240.0, 11196.0, 10586.0, 10029.0, 9649.0, 13351.0];
+        p.track.running_offset = 0.003565;
+        p.contact.tooth_profile = ToothProfile::Notch;
+        p.contact.running_gear = RunningGear::Steel;
+        p.drive.line = DriveLine::Rigid;
+        p.integration.friction = FrictionUpdate::Explicit;
+        p.integration.step = 1e-4;
+        p.integration.candidate_refresh = 40;
+        p
+    }
+
     /// Checks every section.
     pub fn validate(&self) -> Result<(), ParamError> {
         self.running_gear.validate()?;

@@ -102,8 +102,9 @@ pub enum ScenarioSpec {
         /// None by default.
         #[serde(default, skip_serializing_if = "Vec::is_empty")]
         bumps: Vec<Bump>,
-        /// Coherence of the left and right tracks; independent by default.
-        #[serde(default, skip_serializing_if = "Coherence::is_independent")]
+        /// Coherence of the left and right tracks; isotropic over the
+        /// reference vehicle's gauge by default ([`Coherence::default`]).
+        #[serde(default, skip_serializing_if = "Coherence::is_default")]
         coherence: Coherence,
     },
     /// The training mix: every episode a random class, speed and set of
@@ -138,8 +139,8 @@ pub struct TrainMix {
     pub bump_height: [f64; 2],
     /// Bump-base range (m).
     pub bump_base: [f64; 2],
-    /// Coherence of the left and right tracks of every road; independent
-    /// by default.
+    /// Coherence of the left and right tracks of every road; isotropic by
+    /// default ([`Coherence::default`]).
     pub coherence: Coherence,
 }
 
@@ -152,7 +153,7 @@ impl Default for TrainMix {
             max_bumps: 3,
             bump_height: [0.05, 0.15],
             bump_base: [0.5, 1.5],
-            coherence: Coherence::Independent,
+            coherence: Coherence::default(),
         }
     }
 }
@@ -502,7 +503,7 @@ impl ScenarioSpec {
             length: 200.0,
             seed: Some(seed),
             bumps: Vec::new(),
-            coherence: Coherence::Independent,
+            coherence: Coherence::default(),
         }
     }
 

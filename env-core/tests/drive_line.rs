@@ -17,9 +17,17 @@ use env_core::vehicle::layout::HULL_PITCH;
 use env_core::vehicle::run::Run;
 use env_core::vehicle::{Data, SIDES, Vehicle};
 
+/// The reference vehicle: its drive line is compliant from model version 3.
 fn compliant() -> VehicleParams {
+    let p = VehicleParams::default();
+    assert_eq!(p.drive.line, DriveLine::Compliant);
+    p
+}
+
+/// The reference vehicle with the rigid drive line.
+fn rigid() -> VehicleParams {
     let mut p = VehicleParams::default();
-    p.drive.line = DriveLine::Compliant;
+    p.drive.line = DriveLine::Rigid;
     p
 }
 
@@ -87,7 +95,8 @@ fn the_final_drive_rings_at_the_two_inertia_frequency() {
     );
 }
 
-/// Per-sample (every `every` steps) means, from `from` s to the end of a
+/// Means over every step (the arcs' contact forces carry content that a
+/// sparser sampling aliases), from `from` s to the end of a
 /// flat run at 10 km/h: engine-side rate, sprocket rate relative to the
 /// hull (rad/s), final-drive torque on the sprocket from the state
 /// (k δ + c δ̇, recomputed here), the drive torque, and the track's torque
@@ -104,11 +113,9 @@ fn steady_means(p: VehicleParams, from: f64, to: f64) -> [f64; 5] {
     let c = 2.0 * fd.damping_ratio * (fd.stiffness * j_e * j_s / (j_e + j_s)).sqrt();
     let mut sums = [0.0; 5];
     let mut n = 0usize;
-    let mut k = 0usize;
     while !run.finished() {
         run.step().unwrap();
-        k += 1;
-        if run.data().time() < from || !k.is_multiple_of(10) {
+        if run.data().time() < from {
             continue;
         }
         let m = run.measure();
@@ -135,7 +142,7 @@ fn steady_means(p: VehicleParams, from: f64, to: f64) -> [f64; 5] {
 fn at_steady_speed_the_final_drive_carries_the_drive_torque() {
     let p = compliant();
     let r = p.running_gear.sprocket_radius;
-    let [engine, sprocket, spring, drive, track] = steady_means(p, 6.0, 8.0);
+    let [engine, sprocket, spring, drive, track] = steady_means(p, 10.0, 14.0);
     println!(
         "means: engine side {engine} rad/s, sprocket {sprocket} rad/s, final drive {spring} N m, \
          drive {drive} N m, track {track} N m"
@@ -194,9 +201,12 @@ fn review_figures(p: VehicleParams, duration: f64) -> (f64, f64) {
 }
 
 #[test]
-fn the_review_figures_with_either_drive_line() {
-    let (rigid_below, rigid_std) = review_figures(VehicleParams::default(), 4.0);
-    let (compliant_below, compliant_std) = review_figures(compliant(), 4.0);
+fn the_review_figures_with_either_drive_line_on_model_version_2() {
+    let old = VehicleParams::model_version_2;
+    let (rigid_below, rigid_std) = review_figures(old(), 4.0);
+    let mut on_old = old();
+    on_old.drive.line = DriveLine::Compliant;
+    let (compliant_below, compliant_std) = review_figures(on_old, 4.0);
     println!(
         "rigid: {:.1} % below 100 N m, speed std {:.2} %; compliant: {:.1} %, {:.2} %",
         100.0 * rigid_below,
@@ -208,10 +218,21 @@ fn the_review_figures_with_either_drive_line() {
     assert!((0.45..0.7).contains(&rigid_below), "rigid {rigid_below}");
     assert!((0.07..0.12).contains(&rigid_std), "rigid {rigid_std}");
     assert!(compliant_below < rigid_below);
-    // The added inertia lets the default speed controller ring the
-    // drive's ~5 Hz mode against the hull (see the README): the compliant
-    // line's speed varies more than the rigid one's, not less.
+    // The added inertia lets the speed controller (`speed_kp` 4e4)
+    // ring the drive's ~5 Hz mode against the hull (see the README): the
+    // compliant line's speed varies more than the rigid one's, not less.
     assert!(compliant_std > rigid_std);
+    // Version 3's drive (arc teeth, compliant line) is not driven by
+    // impacts: the torque is seldom near zero, and the sprocket's speed
+    // varies less, though the 4.9 Hz mode still rings.
+    let (below, std) = review_figures(VehicleParams::default(), 4.0);
+    println!(
+        "model version 3: {:.1} % below 100 N m, speed std {:.2} %",
+        100.0 * below,
+        100.0 * std
+    );
+    assert!(below < 0.1 * rigid_below, "{below} against {rigid_below}");
+    assert!(std < rigid_std, "{std} against {rigid_std}");
 }
 
 #[test]
@@ -266,7 +287,12 @@ fn bad_drive_lines_are_refused_naming_the_field() {
         "{e}"
     );
     // A rigid line does not use the final drive: no step check for it.
-    assert!(VehicleParams::from_toml("[drive.final_drive]\nstiffness = 1.47e9\n").is_ok());
+    assert!(
+        VehicleParams::from_toml(
+            "[drive]\nline = \"rigid\"\n[drive.final_drive]\nstiffness = 1.47e9\n"
+        )
+        .is_ok()
+    );
     let e = VehicleParams::from_toml(
         "[drive]\nline = \"compliant\"\n[drive.final_drive]\nengine_inertia = 0.0\noutput_inertia = 0.1\n",
     )
@@ -289,13 +315,13 @@ fn bad_drive_lines_are_refused_naming_the_field() {
 
 #[test]
 fn the_state_carries_an_engine_side_per_side_only_when_compliant() {
-    let rigid = Vehicle::new(VehicleParams::default()).unwrap().layout();
+    let rigid = Vehicle::new(rigid()).unwrap().layout();
     let compliant = Vehicle::new(compliant()).unwrap().layout();
     assert_eq!(compliant.nq(), rigid.nq() + 2);
     assert_eq!(compliant.state_len(), rigid.state_len() + 4);
     for side in SIDES {
         assert_eq!(compliant.sprocket(side), rigid.sprocket(side));
-        assert_eq!(compliant.load_pressure(side), rigid.load_pressure(side) + 4);
+        assert_eq!(compliant.oil_column(side), rigid.oil_column(side) + 4);
         assert!(compliant.is_angle(compliant.engine(side)));
     }
     assert_eq!(
@@ -317,7 +343,7 @@ fn snapshots_round_trip_the_engine_sides() {
     assert!(run.data().state()[nq + layout.engine(Side::Left)] < -1.0);
     let json = common::assert_resumes_bit_for_bit(&mut run, 500);
     // A compliant snapshot does not resume on a rigid vehicle.
-    let rigid = Arc::new(Vehicle::new(VehicleParams::default()).unwrap());
+    let rigid = Arc::new(Vehicle::new(rigid()).unwrap());
     let snapshot = serde_json::from_str(&json).unwrap();
     let e = Run::resume(rigid, run.scenario().clone(), snapshot).unwrap_err();
     assert!(e.to_string().contains("entries"), "{e}");

@@ -38,7 +38,7 @@ fn run(
 fn spool_step_with_the_cylinder_held_matches_the_analytic_response() {
     // With dL1/dt = 0, eqs 5–6 give a first-order lag:
     // p(t) = Kq v / (Kc + Ctc) · (1 − exp(−t/τ)), τ = Vt / (4 βe (Kc + Ctc)).
-    let p = HydraulicParams::default();
+    let p = HydraulicParams::paper();
     let v = 1e-3;
     let leak = p.flow_pressure_coeff + p.leakage_coeff;
     let p_ss = p.flow_gain * v / leak;
@@ -66,7 +66,7 @@ fn spool_step_with_the_cylinder_held_matches_the_analytic_response() {
 fn paper_constants_need_about_2_5_mm_of_spool_at_pretension() {
     // paper.md: holding p_L takes (Kc + Ctc) p_L of flow: ≈ 2 mm at 10 MPa;
     // vehicle.md: ≈ 2.5 mm at 12.6 MPa.
-    let p = HydraulicParams::default();
+    let p = HydraulicParams::paper();
     assert!((p.holding_spool(10e6) - 1.95e-3).abs() < 0.05e-3);
     assert!((p.holding_spool(12.6e6) - 2.45e-3).abs() < 0.05e-3);
     assert!(p.holding_spool(12.6e6) < p.spool_max);
@@ -86,7 +86,7 @@ fn paper_constants_need_about_2_5_mm_of_spool_at_pretension() {
 
 #[test]
 fn spool_commands_saturate_at_the_valve_range() {
-    let p = HydraulicParams::default();
+    let p = HydraulicParams::paper();
     let s = HydraulicState::default();
     let full = p.rates(
         &s,
@@ -118,7 +118,7 @@ fn relief_valve_caps_the_pressure() {
     // Full spool would settle at Kq v / (Kc + Ctc) ≈ 25.7 MPa; pushing the
     // piston in at 2 m/s as well drives it past the relief, which then bleeds flow.
     // The steady state solves Kq v − (Kc+Ctc) p − Kr (p − p_r) + A·2 = 0.
-    let p = HydraulicParams::default();
+    let p = HydraulicParams::paper();
     let (v, inflow) = (p.spool_max, -2.0);
     let leak = p.flow_pressure_coeff + p.leakage_coeff;
     let q = p.flow_gain * v - p.piston_area * inflow;
@@ -143,7 +143,7 @@ fn relief_valve_caps_the_pressure() {
 fn a_locked_tensioner_is_an_oil_spring() {
     // Locked: no valve flow and no leakage, so dp/dt = −(4 βe / Vt) A dL1/dt
     // and the pressure is (4 βe A / Vt) times the compression, with no decay.
-    let p = HydraulicParams::default();
+    let p = HydraulicParams::paper();
     let velocity = -1e-4; // m/s, compressing
     let end = run(&p, Valve::Locked, velocity, 0.01, 1e-5, |_, _| {});
     let compression = -velocity * 0.01;
@@ -159,7 +159,7 @@ fn a_locked_tensioner_is_an_oil_spring() {
 fn spool_lag_is_first_order() {
     let p = HydraulicParams {
         spool_time_constant: 2e-3,
-        ..HydraulicParams::default()
+        ..HydraulicParams::paper()
     };
     let mut rk4 = Rk4::default();
     let (h, cmd) = (1e-5, 1e-3);
@@ -181,7 +181,7 @@ fn spool_lag_is_first_order() {
 fn bad_constants_are_rejected_naming_the_field() {
     let p = HydraulicParams {
         bulk_modulus: 0.0,
-        ..HydraulicParams::default()
+        ..HydraulicParams::paper()
     };
     assert_eq!(
         p.validate().unwrap_err().to_string(),
@@ -189,7 +189,7 @@ fn bad_constants_are_rejected_naming_the_field() {
     );
     let p = HydraulicParams {
         leakage_coeff: -1e-10,
-        ..HydraulicParams::default()
+        ..HydraulicParams::paper()
     };
     assert!(
         p.validate()
@@ -199,11 +199,11 @@ fn bad_constants_are_rejected_naming_the_field() {
     );
     let p = HydraulicParams {
         flow_gain: f64::INFINITY,
-        ..HydraulicParams::default()
+        ..HydraulicParams::paper()
     };
     assert_eq!(
         p.validate().unwrap_err().to_string(),
         "hydraulics.flow_gain = inf: must be finite"
     );
-    HydraulicParams::default().validate().unwrap();
+    HydraulicParams::paper().validate().unwrap();
 }

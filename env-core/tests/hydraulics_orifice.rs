@@ -288,11 +288,18 @@ fn the_relief_valve_still_bounds_the_pressure() {
 }
 
 #[test]
-fn the_paper_preset_is_todays_model_bit_for_bit() {
-    // Today's rates, as the paper's eqs 5, 6 and 8 were coded before the
-    // model field existed, against the preset on random states.
+fn the_paper_preset_is_model_version_2s_hydraulics_bit_for_bit() {
+    // The rates of model version 2's default, as the paper's eqs 5, 6 and
+    // 8 were coded before the model field existed, against the preset on
+    // random states. It differs from today's default in the model alone.
     let p = HydraulicParams::paper();
-    assert_eq!(p, HydraulicParams::default());
+    assert_eq!(
+        p,
+        HydraulicParams {
+            model: HydraulicModel::Paper,
+            ..HydraulicParams::default()
+        }
+    );
     let today = |pl: f64, x: f64, vel: f64| {
         let load_flow = p.flow_gain * x - p.flow_pressure_coeff * pl;
         let net = load_flow - p.leakage_coeff * pl - p.relief_flow(pl) - p.piston_area * vel;
@@ -310,12 +317,15 @@ fn the_paper_preset_is_todays_model_bit_for_bit() {
             4.0 * p.bulk_modulus / p.oil_volume * (-p.relief_flow(pl) - p.piston_area * vel);
         assert_eq!(locked.to_bits(), locked_today.to_bits());
     }
-    // A config without the field is the paper's.
+    // A config without the field is the orifice model's, from model
+    // version 3; `model = "paper"` selects the preset.
     let mut json = serde_json::to_value(VehicleParams::default()).unwrap();
-    assert_eq!(json["hydraulics"]["model"], "paper");
+    assert!(json["hydraulics"]["model"]["orifice"].is_object());
     json["hydraulics"].as_object_mut().unwrap().remove("model");
     let old: VehicleParams = serde_json::from_value(json).unwrap();
     assert_eq!(old, VehicleParams::default());
+    let paper: HydraulicParams = serde_json::from_str(r#"{"model": "paper"}"#).unwrap();
+    assert_eq!(paper, p);
     let chosen: HydraulicParams =
         serde_json::from_str(r#"{"model": {"orifice": {"supply_pressure": 2.1e7}}}"#).unwrap();
     assert_eq!(orifice_of(&chosen).supply_pressure, 2.1e7);
@@ -413,7 +423,11 @@ fn a_vehicle_with_the_orifice_valve_settles_at_the_same_pretension() {
             a.load_pressure,
             b.load_pressure
         );
-        assert!((b.load_pressure / OPERATING_LOAD_PRESSURE - 1.0).abs() < 0.01);
+        assert!(
+            (b.load_pressure / OPERATING_LOAD_PRESSURE - 1.0).abs() < 0.01,
+            "{} against the operating point {OPERATING_LOAD_PRESSURE}",
+            b.load_pressure
+        );
         assert!(
             b.envelope_error.abs() < 0.005,
             "L − L0 = {}",

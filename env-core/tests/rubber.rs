@@ -16,9 +16,17 @@ use env_core::vehicle::rubber::RunningGear;
 use env_core::vehicle::run::Run;
 use env_core::vehicle::{Data, SIDES, Vehicle};
 
+/// The reference vehicle: rubber tyres and pads from model version 3.
 fn rubber_params() -> VehicleParams {
+    let p = VehicleParams::default();
+    assert_eq!(p.contact.running_gear, RunningGear::Rubber);
+    p
+}
+
+/// The reference vehicle with version 2's steel running gear.
+fn steel_params() -> VehicleParams {
     let mut p = VehicleParams::default();
-    p.contact.running_gear = RunningGear::Rubber;
+    p.contact.running_gear = RunningGear::Steel;
     p
 }
 
@@ -92,7 +100,7 @@ fn the_rubber_wheel_hop_matches_its_linearised_two_mass_estimate() {
     let model = rubber.rubber.expect("rubber model");
     let estimate = model.hop.omega / TAU;
     let measured = measured_hop(&rubber);
-    let steel = measured_hop(&common::reference_vehicle());
+    let steel = measured_hop(&Vehicle::new(steel_params()).unwrap());
     eprintln!(
         "wheel hop: estimate {estimate:.2} Hz ({:?}), rubber measured {measured:.2} Hz, \
          steel measured {steel:.2} Hz",
@@ -174,7 +182,7 @@ fn flat_ride(params: VehicleParams) -> Ride {
 
 #[test]
 fn rubber_tyres_keep_the_wheels_loaded_at_30_km_h_where_steel_unloads_them() {
-    let steel = flat_ride(VehicleParams::default());
+    let steel = flat_ride(steel_params());
     let rubber = flat_ride(rubber_params());
     let model = Vehicle::new(rubber_params()).unwrap().rubber.unwrap();
     let static_load = model.hop.wheel_load;

@@ -364,8 +364,11 @@ fn bad_tooth_profiles_are_refused() {
     // Read, and valid.
     let p = VehicleParams::from_toml("[contact]\ntooth_profile = \"arcs\"\n").unwrap();
     assert_eq!(p.contact.tooth_profile, ToothProfile::Arcs);
+    // The default from model version 3; the notch stays selectable.
     assert_eq!(
         VehicleParams::default().contact.tooth_profile,
-        ToothProfile::Notch
+        ToothProfile::Arcs
     );
+    let p = VehicleParams::from_toml("[contact]\ntooth_profile = \"notch\"\n").unwrap();
+    assert_eq!(p.contact.tooth_profile, ToothProfile::Notch);
 }

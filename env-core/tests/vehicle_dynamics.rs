@@ -7,7 +7,7 @@ use common::{drive, params, rms_diff, window_means};
 use env_core::road::{Coherence, RoadClass};
 use env_core::scenario::ScenarioSpec;
 use env_core::vehicle::measure::{Measurements, UPPER_SPANS};
-use env_core::vehicle::params::Scheme;
+use env_core::vehicle::params::{FrictionUpdate, Scheme};
 use env_core::vehicle::run::Run;
 
 fn column(history: &[(f64, Measurements)], f: impl Fn(&Measurements) -> f64) -> Vec<f64> {
@@ -60,23 +60,28 @@ fn schemes_agree_on_a_class_d_road_at_20_kmh() {
     schemes_agree(&spec, 60.0);
 }
 
-/// [`common::constant_torque_drive`] with `scheme` at step `h`.
-fn constant_torque_drive(scheme: Scheme, h: f64) -> (Vec<f64>, Vec<f64>) {
-    common::constant_torque_drive(params(scheme, h))
-}
-
 #[test]
 fn step_halving_converges() {
     // Differences between runs at h and h/2, then h/2 and h/4, over the
     // first 0.25 s of a drive from rest. A scheme of order p cuts them by
-    // about 2^p per halving: semi-implicit Euler is first order, RK4 fourth
-    // (kept below 16 by the contacts' kinks). Over longer runs contacts
+    // about 2^p per halving: semi-implicit Euler is first order, RK4 fourth,
+    // kept below 16 by the contacts' kinks: with the rubber tyres, whose
+    // patches shoe ends cut, it measures 4.0 on the tensions and 4.1 on
+    // the idler (second order), so 3 asks for clearly better than first.
+    // Over longer runs contacts
     // switching on and off make the histories sensitive to rounding, and the
-    // differences stop shrinking for either scheme.
-    for (scheme, min_ratio) in [(Scheme::Symplectic, 1.6), (Scheme::Rk4, 4.0)] {
+    // differences stop shrinking for either scheme. The friction is the
+    // explicit (viscous) law: the elastic law's stick–slip switches are
+    // kinks in time that cap either scheme's order (its own convergence in
+    // the step is checked in `friction_update.rs`).
+    for (scheme, min_ratio) in [(Scheme::Symplectic, 1.6), (Scheme::Rk4, 3.0)] {
         let runs: Vec<_> = [1e-4, 5e-5, 2.5e-5]
             .iter()
-            .map(|&h| constant_torque_drive(scheme, h))
+            .map(|&h| {
+                let mut p = params(scheme, h);
+                p.integration.friction = FrictionUpdate::Explicit;
+                common::constant_torque_drive(p)
+            })
             .collect();
         let d = |a: usize, b: usize| {
             (

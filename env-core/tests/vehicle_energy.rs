@@ -10,7 +10,7 @@ use env_core::road::{self, Road};
 use env_core::vehicle::drive_line::DriveLine;
 use env_core::vehicle::layout::{HULL_PITCH, HULL_Z};
 use env_core::vehicle::params::Scheme;
-use env_core::vehicle::rubber::{RubberParams, RunningGear};
+use env_core::vehicle::rubber::RunningGear;
 use env_core::vehicle::{Data, SIDES, Vehicle};
 
 /// The reference parameters with drive line `line`.
@@ -32,6 +32,7 @@ fn undamped(scheme: Scheme, step: f64, line: DriveLine) -> VehicleParams {
     p.contact.wheel_damping_ratio = 0.0;
     p.contact.ground_damping_ratio = 0.0;
     p.contact.friction = 0.0;
+    p.contact.rubber.loss_factor = 0.0;
     p
 }
 
@@ -144,15 +145,16 @@ fn forces_are_the_gradient_of_the_energy_with_the_compliant_drive_line() {
     forces_are_the_gradient(undamped(Scheme::Symplectic, 1e-4, line), rest(line));
 }
 
-/// The same with rubber tyres and pads (their hysteresis off), from the
-/// rubber vehicle's rest: tyre patches cut by shoe ends included.
+/// The same with the steel running gear of model version 2 (the default's
+/// rubber tyres and pads, tyre patches cut by shoe ends included, are
+/// checked above with their hysteresis off).
 #[test]
-fn rubber_forces_are_the_gradient_of_the_energy() {
+fn steel_forces_are_the_gradient_of_the_energy() {
     let mut p = undamped(Scheme::Symplectic, 1e-4, DriveLine::Rigid);
-    p.contact.running_gear = RunningGear::Rubber;
-    p.contact.rubber.loss_factor = 0.0;
+    p.contact.running_gear = RunningGear::Steel;
     let mut rest = p.clone();
-    rest.contact.rubber = RubberParams::default();
+    rest.contact = VehicleParams::default().contact;
+    rest.contact.running_gear = RunningGear::Steel;
     let settled = Vehicle::new(rest).unwrap().rest_state().unwrap().to_vec();
     forces_are_the_gradient(p, settled);
 }

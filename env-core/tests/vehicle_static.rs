@@ -14,13 +14,19 @@ fn settled_vehicle_meets_the_static_targets() {
     meets_the_static_targets(&common::reference_vehicle());
 }
 
-/// The same targets with rubber tyres and pads: the rest state is settled
-/// for this model, the tuned preloads and e are the steel model's.
+/// The same targets with model version 2's steel running gear and its own
+/// rest state, on version 3's tuned preloads and e (tuned with rubber).
 #[test]
-fn settled_rubber_vehicle_meets_the_static_targets() {
+fn settled_steel_vehicle_meets_the_static_targets() {
     let mut p = env_core::VehicleParams::default();
-    p.contact.running_gear = RunningGear::Rubber;
+    p.contact.running_gear = RunningGear::Steel;
     meets_the_static_targets(&Vehicle::new(p).unwrap());
+}
+
+/// Model version 2's reference vehicle, with its own tune.
+#[test]
+fn model_version_2_meets_the_static_targets() {
+    meets_the_static_targets(&Vehicle::new(env_core::VehicleParams::model_version_2()).unwrap());
 }
 
 fn meets_the_static_targets(vehicle: &Vehicle) {

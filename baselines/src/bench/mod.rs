@@ -144,7 +144,14 @@ impl Variant {
         }
     }
 
-    /// `params` changed by the variant.
+    /// Whether the variant changes `params`: the orifice valve has no Kc of
+    /// its own (it follows from its flow), so Kc − 50 % needs the `paper`
+    /// hydraulics.
+    pub fn applies_to(self, params: &VehicleParams) -> bool {
+        self != Variant::FlowPressureDown || params.hydraulics.model.is_paper()
+    }
+
+    /// `params` changed by the variant (see [`Self::applies_to`]).
     pub fn apply(self, mut params: VehicleParams) -> VehicleParams {
         let h = &mut params.hydraulics;
         match self {
@@ -229,6 +236,12 @@ pub struct Models([OnceLock<Arc<Vehicle>>; 4]);
 impl Models {
     /// `variant`'s model of `params`.
     fn get(&self, variant: Variant, params: &VehicleParams) -> Result<Arc<Vehicle>, String> {
+        if !variant.applies_to(params) {
+            return Err(format!(
+                "the {} variant needs hydraulics.model = \"paper\"",
+                variant.name()
+            ));
+        }
         let cell = &self.0[variant as usize];
         if let Some(model) = cell.get() {
             return Ok(model.clone());

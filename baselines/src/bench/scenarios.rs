@@ -78,7 +78,7 @@ impl ScenarioKind {
                 length,
                 seed: Some(seed),
                 bumps: Vec::new(),
-                coherence: Coherence::Independent,
+                coherence: Coherence::default(),
             },
         }
     }

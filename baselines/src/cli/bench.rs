@@ -38,8 +38,8 @@ pub(super) struct PresetArgs {
     #[arg(long, default_value_t = 200.0)]
     pub(super) length: f64,
     /// Length of the obstacle, flat and parked runs (s), above 0 and at most
-    /// 3600. Any run is limited to 3.6e7 physics steps: 3600 s at the
-    /// default 1e-4 s integration step, less at a finer one.
+    /// 3600. Any run is limited to 3.6e7 physics steps: 3600 s at a
+    /// 1e-4 s integration step, less at a finer one.
     #[arg(long, default_value_t = 10.0)]
     pub(super) duration: f64,
 }
@@ -60,7 +60,7 @@ pub struct Args {
     #[arg(long)]
     out: PathBuf,
     /// Skip the robustness runs (envelope PID on the obstacles with Kq +50 %,
-    /// Kc −50 %, Ctc +100 %, first seed).
+    /// Kc −50 % (paper hydraulics only), Ctc +100 %, first seed).
     #[arg(long)]
     no_robustness: bool,
     /// Skip series.json (the first seed's time series, which the report's
@@ -193,6 +193,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         && scenarios.contains(&ScenarioKind::Obstacles)
     {
         for variant in Variant::ROBUSTNESS {
+            if !variant.applies_to(&params) {
+                eprintln!(
+                    "tensiongym-sim bench: skipping the {} robustness run: the orifice \
+                     hydraulics have no Kc of their own (use hydraulics.model = \"paper\")",
+                    variant.name()
+                );
+                continue;
+            }
             jobs.push(Job {
                 controller: ControllerKind::EnvelopePid,
                 scenario: ScenarioKind::Obstacles,

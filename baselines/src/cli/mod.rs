@@ -155,7 +155,7 @@ impl<T, E: Into<anyhow::Error>> InputContext<T> for Result<T, E> {
     }
 }
 
-/// Most physics steps one run may take: 3600 s at the default 1e-4 s step,
+/// Most physics steps one run may take: 3600 s at a 1e-4 s step,
 /// about 6 min at the model's ~10× real time, so that a typo (a finer
 /// step, a longer run, a slower speed) cannot ask for hours.
 const MAX_STEPS: f64 = 3.6e7;
@@ -172,7 +172,7 @@ fn check_steps(what: &str, seconds: f64, step: f64) -> anyhow::Result<()> {
         };
         return Err(bad(format!(
             "{what}: {seconds} s of simulated time at integration.step = {step:e} s is {steps:.2e} \
-             physics steps; at most {MAX_STEPS:.1e} (3600 s at the default 1e-4 s step)"
+             physics steps; at most {MAX_STEPS:.1e} (3600 s at a 1e-4 s step)"
         )));
     }
     Ok(())

@@ -85,7 +85,7 @@ struct Series {
     on_tips: Vec<usize>,
 }
 
-/// Welch segment: 16384 samples, 1.6 s at the default 1e-4 s step.
+/// Welch segment: 16384 samples, 5.5 s at the default 1/3000 s step.
 const SEGMENT: usize = 1 << 14;
 /// Half-width of a spectral line when its share is summed, as a fraction
 /// of the lines' spacing: the lines blur by the speed's own variation (a

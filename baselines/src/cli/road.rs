@@ -47,9 +47,9 @@ pub struct Args {
     #[arg(long, default_value_t = 0.0)]
     correlation: f64,
     /// Coherence of the left and right tracks, wavenumber by wavenumber
-    /// (ISO 8608); isotropic is over the reference vehicle's gauge and
-    /// excludes --correlation.
-    #[arg(long, value_enum, default_value = "independent")]
+    /// (ISO 8608); isotropic (the default) is over the reference vehicle's
+    /// gauge and excludes --correlation, which needs independent.
+    #[arg(long, value_enum, default_value = "isotropic")]
     coherence: CoherenceKind,
     /// Output file.
     #[arg(long)]
@@ -82,7 +82,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         CoherenceKind::Isotropic if args.correlation != 0.0 => {
             return Err(bad(format!(
                 "--coherence isotropic --correlation {}: give one of them (the isotropic \
-                 coherence sets the correlation at every wavenumber)",
+                 coherence, the default, sets the correlation at every wavenumber; add \
+                 --coherence independent for a constant correlation)",
                 args.correlation
             )));
         }

@@ -30,9 +30,10 @@ pub enum ScenarioKind {
 /// How the two tracks of an ISO 8608 road relate.
 #[derive(Clone, Copy, PartialEq, clap::ValueEnum)]
 pub enum CoherenceKind {
-    /// Independent tracks (today's default).
+    /// Independent tracks (the default up to model version 2).
     Independent,
-    /// An isotropic surface, over the vehicle's gauge (`hull.gauge`).
+    /// An isotropic surface, over the vehicle's gauge (`hull.gauge`): the
+    /// default.
     Isotropic,
 }
 
@@ -72,14 +73,14 @@ pub struct ScenarioArgs {
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Coherence of the left and right tracks (iso8608).
-    #[arg(long, value_enum, default_value = "independent")]
+    #[arg(long, value_enum, default_value = "isotropic")]
     coherence: CoherenceKind,
     /// Variant seed of the obstacle course (obstacles); the paper's course
     /// if omitted.
     #[arg(long)]
     variant: Option<u64>,
     /// Run length (s) for flat and obstacles, above 0 and at most 3600. Any
-    /// run is limited to 3.6e7 physics steps: 3600 s at the default 1e-4 s
+    /// run is limited to 3.6e7 physics steps: 3600 s at a 1e-4 s
     /// integration step, less at a finer one.
     #[arg(long, default_value_t = 10.0)]
     duration: f64,
@@ -154,8 +155,8 @@ impl ScenarioArgs {
             ) => format!(
                 "--scenario iso8608 --class {class} --speed-kmh {speed_kmh} --length {length}{}",
                 match self.coherence {
-                    CoherenceKind::Independent => "",
-                    CoherenceKind::Isotropic => " --coherence isotropic",
+                    CoherenceKind::Independent => " --coherence independent",
+                    CoherenceKind::Isotropic => "",
                 }
             ),
             // `spec` makes the kind's own scenario.

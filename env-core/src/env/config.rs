@@ -114,11 +114,12 @@ pub enum RideSignal {
     /// |a_z| of the centre of mass at the end of the agent step (m/s²),
     /// unweighted: one sample per control period, so content above half
     /// the control rate folds down.
-    #[default]
     Sample,
     /// The RMS over the agent step of the ISO 2631-1 W_k-weighted a_z,
     /// from every physics step (m/s², [`crate::ride`]): what the
-    /// `ride_wk_rms_m_s2` metric averages, free of aliasing.
+    /// `ride_wk_rms_m_s2` metric averages, free of aliasing. The default
+    /// from model version 3.
+    #[default]
     Weighted,
 }
 

@@ -7,15 +7,17 @@
 //! extension rate dL1/dt (m/s).
 //!
 //! Two models, chosen by [`HydraulicParams::model`]:
-//! - [`HydraulicModel::Paper`] (the default): the paper's assumptions hold:
+//! - [`HydraulicModel::Paper`] (the default up to model version 2, now the
+//!   `paper` preset that reproduces the paper's figures): its assumptions hold:
 //!   no pipe losses, constant oil properties, constant supply and zero
 //!   return pressure, a linear valve (eq. 5, whatever the supply pressure),
 //!   no friction, and p_L of either sign without bound. Its constants are
 //!   the paper's as printed ([`HydraulicParams::paper`]).
-//! - [`HydraulicModel::Orifice`]: an orifice-flow valve between supply and
-//!   return pressure, chamber pressures bounded below by cavitation, and a
-//!   leakage of a servo cylinder's order ([`orifice`]); it linearises to the
-//!   paper's Kq and Kc at the pretension.
+//! - [`HydraulicModel::Orifice`] (the default from model version 3): an
+//!   orifice-flow valve between supply and return pressure, chamber
+//!   pressures bounded below by cavitation, and a leakage of a servo
+//!   cylinder's order ([`orifice`]); it linearises to the paper's Kq and Kc
+//!   at the pretension.
 //!
 //! Two limits are added to both, documented on their fields: the spool
 //! saturates at ±[`HydraulicParams::spool_max`], and a relief valve bleeds
@@ -29,16 +31,15 @@ use crate::error::{self, ParamError};
 pub use orifice::OrificeParams;
 
 /// Which valve and cylinder model the unit follows.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum HydraulicModel {
     /// The paper's linear valve and unbounded p_L (eqs 5–8), with
     /// `flow_gain`, `flow_pressure_coeff` and `leakage_coeff`.
-    #[default]
     Paper,
     /// The orifice valve with supply and return pressure, cavitation and
     /// its own leakage; `flow_gain`, `flow_pressure_coeff` and
-    /// `leakage_coeff` are then unused.
+    /// `leakage_coeff` are then unused. The default from model version 3.
     Orifice(OrificeParams),
 }
 
@@ -49,9 +50,10 @@ impl HydraulicModel {
     }
 }
 
-/// Constants of the hydraulic unit. `Default` holds the paper's values
-/// (section 2.2, exponents restored) and the spool range and relief pressure
-/// of `vehicle.md`.
+/// Constants of the hydraulic unit. `Default` is the orifice model
+/// ([`Self::orifice`]); the other constants are the paper's (section 2.2,
+/// exponents restored), with the spool range and relief pressure of
+/// `vehicle.md`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct HydraulicParams {
@@ -85,10 +87,10 @@ pub struct HydraulicParams {
     /// First-order spool lag (s); 0 means the spool follows its command at
     /// once, as in the paper.
     pub spool_time_constant: f64,
-    /// The valve and cylinder model: `paper` (the default) or
-    /// `{ orifice = { … } }`.
-    /// Configs without it load as `paper`. Snapshots carry it (in the
-    /// episode's parameters), hence snapshot format version 4.
+    /// The valve and cylinder model: `{ orifice = { … } }` (the default from
+    /// model version 3) or `paper`. Configs without it load as the orifice
+    /// model with its defaults. Snapshots carry it (in the episode's
+    /// parameters), hence snapshot format version 4.
     pub model: HydraulicModel,
 }
 
@@ -105,8 +107,14 @@ impl Default for HydraulicParams {
             relief_pressure: 35e6,
             relief_coeff: 2e-9,
             spool_time_constant: 0.0,
-            model: HydraulicModel::Paper,
+            model: HydraulicModel::Orifice(OrificeParams::default()),
         }
+    }
+}
+
+impl Default for HydraulicModel {
+    fn default() -> Self {
+        Self::Orifice(OrificeParams::default())
     }
 }
 
@@ -142,20 +150,20 @@ pub struct HydraulicRates {
 }
 
 impl HydraulicParams {
-    /// The paper's printed constants with the linear valve: the default,
-    /// used to reproduce the paper's figures.
+    /// The paper's printed constants with the linear valve, used to
+    /// reproduce the paper's figures (the default up to model version 2).
     pub fn paper() -> Self {
-        Self::default()
+        Self {
+            model: HydraulicModel::Paper,
+            ..Self::default()
+        }
     }
 
     /// The orifice valve with cavitation and its sourced leakage
     /// ([`OrificeParams::default`]); volumes, area, bulk modulus, spool
-    /// range and relief as in the paper's preset.
+    /// range and relief as in the paper's preset. The default.
     pub fn orifice() -> Self {
-        Self {
-            model: HydraulicModel::Orifice(OrificeParams::default()),
-            ..Self::default()
-        }
+        Self::default()
     }
 
     /// Multiplies the valve's flow gain by `factor`: Kq in the paper's

@@ -9,12 +9,12 @@ use crate::error::{self, ParamError};
 /// by wavenumber. Each side keeps its class's PSD Gd(n) whichever is chosen;
 /// what changes is the squared coherence γ²(n) = |G_LR(n)|² / (G_L(n) G_R(n))
 /// of the pair, and with it the roll the road excites.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase", deny_unknown_fields)]
 pub enum Coherence {
     /// γ² = 0: the two tracks are independent (or related only by the road's
-    /// frequency-independent `correlation`). Today's roads, the default.
-    #[default]
+    /// frequency-independent `correlation`). The default up to model
+    /// version 2; it overstates the roll a road excites.
     Independent,
     /// An isotropic road surface (Dodds & Robson, "The description of road
     /// surface roughness", J. Sound Vib. 31(2), 1973; Kamash & Robson, "The
@@ -35,6 +35,9 @@ pub enum Coherence {
     /// isotropy predicts at short waves (Bogsjö, "Coherence of road
     /// roughness in left and right wheel-path", Vehicle System Dynamics 46,
     /// 2008); isotropy is the published model with no parameter beyond B.
+    /// The default from model version 3, over the reference vehicle's
+    /// gauge ([`REFERENCE_TRACK_WIDTH`]); a vehicle of another gauge sets
+    /// its own.
     Isotropic {
         /// Distance between the centre lines of the two tracks (m): the
         /// vehicle's gauge, `hull.gauge`, 2.80 m for the reference vehicle
@@ -43,14 +46,31 @@ pub enum Coherence {
     },
 }
 
+/// The reference vehicle's gauge (m), the default coherence's track width:
+/// `hull.gauge`'s default (vehicle.md, "track gauge").
+pub const REFERENCE_TRACK_WIDTH: f64 = 2.80;
+
+impl Default for Coherence {
+    fn default() -> Self {
+        Coherence::Isotropic {
+            track_width: REFERENCE_TRACK_WIDTH,
+        }
+    }
+}
+
 /// The largest track width accepted (m): far beyond any vehicle, but keeps
 /// z = 2π n B finite for every ISO 8608 wavenumber.
 const MAX_TRACK_WIDTH: f64 = 100.0;
 
 impl Coherence {
-    /// Whether the tracks are independent (the default).
+    /// Whether the tracks are independent.
     pub fn is_independent(&self) -> bool {
         *self == Coherence::Independent
+    }
+
+    /// Whether this is the default coherence (configs leave it out).
+    pub fn is_default(&self) -> bool {
+        *self == Coherence::default()
     }
 
     /// Checks the fields, named under `field` (e.g. `iso8608.coherence`).

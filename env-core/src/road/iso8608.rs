@@ -174,7 +174,7 @@ impl Default for Iso8608 {
             n_max: 2.83,
             bands: None,
             correlation: 0.0,
-            coherence: Coherence::Independent,
+            coherence: Coherence::default(),
             lead_in: 0.0,
             fade_in: 0.0,
         }

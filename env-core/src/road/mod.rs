@@ -16,7 +16,7 @@ mod coherence;
 mod iso8608;
 mod obstacles;
 
-pub use coherence::{Coherence, bessel_k1};
+pub use coherence::{Coherence, REFERENCE_TRACK_WIDTH, bessel_k1};
 pub use iso8608::{ISO_N0, Iso8608, MAX_FFT_POINTS, RoadClass};
 pub use obstacles::{ObstacleCourse, VARIANT_HEIGHT_SPREAD, VARIANT_SHIFT};
 

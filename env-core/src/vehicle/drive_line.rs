@@ -32,11 +32,12 @@ use crate::error::{self, ParamError};
 #[serde(rename_all = "lowercase")]
 pub enum DriveLine {
     /// The controller's torque acts on the sprocket (the state has no
-    /// engine-side coordinates).
-    #[default]
+    /// engine-side coordinates). The default up to model version 2.
     Rigid,
     /// Reflected powerpack inertia and a final-drive spring–damper per side
-    /// ([`FinalDriveParams`]); adds ψ and ψ̇ per side to the state.
+    /// ([`FinalDriveParams`]); adds ψ and ψ̇ per side to the state. The
+    /// default from model version 3.
+    #[default]
     Compliant,
 }
 

@@ -38,7 +38,7 @@ impl Default for HullParams {
             pitch_inertia: 1.0e5,
             roll_inertia: 1.4e4,
             centre_of_mass: [0.0, 1.20],
-            gauge: 2.80,
+            gauge: crate::road::REFERENCE_TRACK_WIDTH,
             gravity: 9.81,
         }
     }
@@ -93,7 +93,7 @@ impl Default for SuspensionParams {
             arm_mass: 75.0,
             torsion_stiffness: 4.0e4,
             // From `tensiongym-sim static` (the static solve), rounded.
-            torsion_preload: [14240.0, 11196.0, 10586.0, 10029.0, 9649.0, 13351.0],
+            torsion_preload: [15117.0, 10709.0, 10184.0, 9005.0, 9754.0, 13781.0],
             torsion_damping: 500.0,
             shock_damping: 1.8e4,
             shock_stations: [true, true, false, false, false, true],
@@ -163,8 +163,9 @@ impl Default for TrackParams {
             shoe_mass: 28.1,
             shoe_inertia: 0.12,
             pitch: 0.1843,
-            // From `tensiongym-sim static`; vehicle.md guessed ≈ 0.0125 m.
-            running_offset: 0.003565,
+            // From `tensiongym-sim static` (model version 3: arc teeth, rubber
+            // pads); vehicle.md guessed ≈ 0.0125 m.
+            running_offset: 0.003655,
             ground_offset: 0.05,
             bushing_stiffness: 5e7,
             bushing_damping: 2e3,
@@ -248,7 +249,7 @@ impl Default for ContactParams {
             tooth_height: 0.05,
             flank_angle: 15f64.to_radians(),
             tooth_clearance: 0.012,
-            tooth_profile: ToothProfile::Notch,
+            tooth_profile: ToothProfile::Arcs,
             tooth_arcs: ToothArcs::default(),
             ground_stiffness: 1e7,
             ground_damping_ratio: 0.3,
@@ -258,7 +259,7 @@ impl Default for ContactParams {
             friction_max_slope: 1e5,
             friction_stiffness: 8.2e6,
             derail_gap: 0.08,
-            running_gear: RunningGear::Steel,
+            running_gear: RunningGear::Rubber,
             rubber: RubberParams::default(),
         }
     }
@@ -276,6 +277,10 @@ pub struct DriveParams {
     /// Engine power shared by both sprockets (W). vehicle.md: 735 kW.
     pub max_power: f64,
     /// Speed controller: sprocket torque per m/s of speed error (N m s/m).
+    /// Chosen: 4e4, tuned on the rigid line's 15 kg m² sprocket. With the
+    /// compliant line it excites a 4.9 Hz mode of the drive against the
+    /// hull at 10 km/h; 2e4 would calm it but overshoots 30 km/h by 1.3
+    /// km/h, 5 s after the start (README, "Drive line").
     pub speed_kp: f64,
     /// Speed controller: sprocket torque per metre of integrated error (N m/m).
     pub speed_ki: f64,
@@ -294,7 +299,7 @@ impl Default for DriveParams {
             max_power: 735e3,
             speed_kp: 4e4,
             speed_ki: 1e4,
-            line: DriveLine::Rigid,
+            line: DriveLine::Compliant,
             final_drive: FinalDriveParams::default(),
         }
     }
@@ -316,8 +321,8 @@ pub enum Scheme {
 #[serde(rename_all = "lowercase")]
 pub enum FrictionUpdate {
     /// The slope s as it is: stable only while h s / m stays below about
-    /// one for a shoe's ground point, hence the 1.5e-4 s step limit.
-    #[default]
+    /// one for a shoe's ground point, hence the 1.5e-4 s step limit. The
+    /// default up to model version 2.
     Explicit,
     /// Locally implicit: each ground point's slope is s / (1 + 2 h s / m_t),
     /// m_t the shoe's mass seen along the road tangent at the point (its
@@ -325,6 +330,9 @@ pub enum FrictionUpdate {
     /// is the slope of backward Euler on the friction alone, so a point that
     /// slips stops within the step instead of overshooting, whatever s. It
     /// tends to s as h → 0, and allows steps up to [`MAX_STEP_IMPLICIT`].
+    /// It softens the law's slope to about m_t / 2h at 1/3000 s, so its
+    /// figures move by up to 14 % from the explicit update's (README, "A
+    /// 3.3× larger step").
     Implicit,
     /// Elastic sticking: each ground point in contact carries a tangential
     /// deflection z (m), the slip since it stuck, stepped with the point's
@@ -334,6 +342,9 @@ pub enum FrictionUpdate {
     /// c_t the ground's damping. A spring instead of a stiff damper: a point
     /// sticks to within μ F_n / k_t (about 1.5 mm) at any step up to
     /// [`MAX_STEP_IMPLICIT`]. The deflections are state (in snapshots).
+    /// The default from model version 3: at 1/3000 s its bench figures are
+    /// within 4.1 % of its own at 1e-4 s.
+    #[default]
     Elastic,
 }
 
@@ -350,17 +361,19 @@ pub struct IntegrationParams {
     pub scheme: Scheme,
     /// The ground friction's update: explicit or locally implicit.
     pub friction: FrictionUpdate,
-    /// Fixed step (s). Paper: 1e-4. At least [`MIN_STEP`]: a simulated
-    /// second costs 1 / step force evaluations (RK4: four times that).
+    /// Fixed step (s). Default 1/3000 (30 steps a 0.01 s control period;
+    /// the paper's 1e-4 s suits the explicit friction). At least
+    /// [`MIN_STEP`]: a simulated second costs 1 / step force evaluations
+    /// (RK4: four times that).
     pub step: f64,
     /// Steps between refreshes of the contact-candidate lists. The lists
-    /// carry 0.15 m of margin: at 80 km/h a shoe moves 8.8 cm relative to a
-    /// wheel in the default 40 steps of 1e-4 s.
+    /// carry 0.15 m of margin: at 80 km/h a shoe moves 8.9 cm relative to a
+    /// wheel in the default 12 steps of 1/3000 s (4 ms).
     pub candidate_refresh: usize,
 }
 
-/// The finest integration step accepted (s), 100× finer than the 1e-4 s
-/// default: a simulated second costs 1 / step force evaluations, so a step
+/// The finest integration step accepted (s), 100× finer than the paper's
+/// 1e-4 s: a simulated second costs 1 / step force evaluations, so a step
 /// typed with the wrong exponent (1e-12) would run for days.
 pub const MIN_STEP: f64 = 1e-6;
 
@@ -368,9 +381,9 @@ impl Default for IntegrationParams {
     fn default() -> Self {
         Self {
             scheme: Scheme::Symplectic,
-            friction: FrictionUpdate::Explicit,
-            step: 1e-4,
-            candidate_refresh: 40,
+            friction: FrictionUpdate::Elastic,
+            step: 1.0 / 3000.0,
+            candidate_refresh: 12,
         }
     }
 }
@@ -539,7 +552,7 @@ impl IntegrationParams {
                 "integration.step",
                 self.step,
                 format!(
-                    "below {MIN_STEP:e} s (100× finer than the 1e-4 s default): a simulated second \
+                    "below {MIN_STEP:e} s (100× finer than the paper's 1e-4 s): a simulated second \
                      costs 1 / step force evaluations, {:.0e} at this step",
                     1.0 / self.step
                 ),

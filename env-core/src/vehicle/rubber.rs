@@ -87,10 +87,12 @@ use crate::running_gear::ROAD_WHEELS;
 #[serde(rename_all = "lowercase")]
 pub enum RunningGear {
     /// Steel on steel and steel on road: the penalties of
-    /// `contact.wheel_stiffness` and `contact.ground_stiffness`.
-    #[default]
+    /// `contact.wheel_stiffness` and `contact.ground_stiffness`. The
+    /// default up to model version 2.
     Steel,
     /// Rubber road-wheel tyres and rubber track pads ([`RubberParams`]).
+    /// The default from model version 3.
+    #[default]
     Rubber,
 }
 

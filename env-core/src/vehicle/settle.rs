@@ -107,9 +107,30 @@ fn check_chain(vehicle: &Vehicle) -> Result<(), SettleError> {
     Ok(())
 }
 
+/// The model a vehicle settles with: itself, or with the elastic ground
+/// friction the same vehicle with the locally implicit (viscous) one. A
+/// viscous law carries no force at rest, so the settled state is the
+/// equilibrium with no tangential ground load, which is where a run starts
+/// its elastic deflections (at zero). Settled with the elastic law, the
+/// chain would load the deflections while it settles and, released from
+/// them at the start, move a shoe by 1.5 mm.
+fn settling_model(vehicle: &Vehicle) -> Result<std::borrow::Cow<'_, Vehicle>, SettleError> {
+    use super::params::FrictionUpdate;
+    use std::borrow::Cow;
+    let p = vehicle.params();
+    if p.integration.friction != FrictionUpdate::Elastic {
+        return Ok(Cow::Borrowed(vehicle));
+    }
+    let mut viscous = p.clone();
+    viscous.integration.friction = FrictionUpdate::Implicit;
+    Ok(Cow::Owned(Vehicle::new(viscous)?))
+}
+
 /// Settles `vehicle` on flat ground from its design position, the tensioner
-/// servoed to θ0 and no drive, with the hull's centre of mass at x = 0.
+/// servoed to θ0 and no drive, with the hull's centre of mass at x = 0 (see
+/// [`settling_model`] for the elastic friction).
 pub fn settle_flat(vehicle: &Vehicle) -> Result<Vec<f64>, SettleError> {
+    let vehicle = &*settling_model(vehicle)?;
     check_chain(vehicle)?;
     let p = vehicle.params();
     // vehicle.md's estimate of the pressure at 30 kN pretension; the servo
@@ -204,6 +225,7 @@ pub fn place_from(
         .fold(f64::NEG_INFINITY, f64::max)
         .max(0.0);
     translate(vehicle, &mut y, 0.0, lift + 0.01);
+    let vehicle = &*settling_model(vehicle)?;
     let mut data = Data::new(vehicle, road.clone(), y)?;
     data.set_settling_damping(SETTLING_DAMPING);
     let nq = layout.nq();

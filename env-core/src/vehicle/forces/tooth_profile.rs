@@ -39,11 +39,12 @@ type V2 = Vector2<f64>;
 #[serde(rename_all = "lowercase")]
 pub enum ToothProfile {
     /// A V notch: a flat bottom ±`contact.tooth_clearance`, straight flanks
-    /// at `contact.flank_angle`, a tip land at `contact.tooth_height`.
-    #[default]
+    /// at `contact.flank_angle`, a tip land at `contact.tooth_height`. The
+    /// default up to model version 2: its pins rattle in the ±12 mm play.
     Notch,
     /// Circular arcs ([`ToothArcs`]): root, flanks and tip, a pin of finite
-    /// radius seated in them.
+    /// radius seated in them. The default from model version 3.
+    #[default]
     Arcs,
 }
 
