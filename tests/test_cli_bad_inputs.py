@@ -33,9 +33,9 @@ FILES: dict[str, bytes] = {
     "a0.bin": b"",
     "nan.bin": struct.pack("<2f", 0.0, math.nan),
     "inf.bin": struct.pack("<2f", math.inf, 0.0),
-    # One step past 3.6e7 physics steps: 100 a step at the default
-    # control_period 0.01 s and integration.step 1e-4 s.
-    "long.bin": bytes(8 * 360_001),
+    # One step past 3.6e7 physics steps: 30 a step at the default
+    # control_period 0.01 s and integration.step 1/3000 s.
+    "long.bin": bytes(8 * 1_200_001),
     "step_1e-12.toml": b"[integration]\nstep = 1e-12\n",
     "step_1e-6.toml": b"[integration]\nstep = 1e-6\n",
     "step_2e-4.toml": b'[integration]\nscheme = "rk4"\nstep = 2e-4\n',
@@ -99,7 +99,7 @@ SIM_CASES = [
     rollout(envs="2", actions="a8.bin", needles=("--actions", "8 bytes", "--num-envs 2")),
     rollout(actions="nan.bin", needles=("--actions", "NaN")),
     rollout(actions="inf.bin", needles=("--actions", "inf")),
-    rollout(actions="long.bin", needles=("--actions", "360001 steps")),
+    rollout(actions="long.bin", needles=("--actions", "1200001 steps")),
     sim("rollout", "--config", "{tmp}/missing.json", "--num-envs", "1", "--seed", "1", "--actions", "{tmp}/a8.bin",
         "--out", "{tmp}/o.bin", needles=("--config", "missing.json")),
     sim("rollout", "--config", "{tmp}", "--num-envs", "1", "--seed", "1", "--actions", "{tmp}/a8.bin",

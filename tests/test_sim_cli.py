@@ -67,7 +67,10 @@ def read_road(path: Path) -> tuple[list[str], np.ndarray]:
 
 def test_road_csv_has_the_class_d_spectrum(sim: Path, tmp_path: Path) -> None:
     out = tmp_path / "d.csv"
-    proc = run(sim, "road", "--class", "D", "--length", "2000", "--dx", "0.05", "--seed", "7", "--csv", str(out))
+    proc = run(
+        sim, "road", "--class", "D", "--length", "2000", "--dx", "0.05", "--seed", "7", "--coherence", "independent",
+        "--csv", str(out),
+    )
     assert proc.returncode == 0, proc.stderr
     header, data = read_road(out)
     assert header == ["x", "h_left", "h_right"]
@@ -112,6 +115,10 @@ def test_an_isotropic_road_correlates_its_tracks_as_the_coherence_model_predicts
     assert abs(got - expected) < 0.04, (got, expected)
     for h in (data[:, 1], data[:, 2]):
         assert abs(h.std() / 0.03045 - 1) < 0.1
+    # The default from model version 3.
+    default = tmp_path / "default.csv"
+    assert run(sim, "road", "--length", "5000", "--seed", "1", "--csv", str(default)).returncode == 0
+    assert default.read_bytes() == out.read_bytes()
 
 
 def test_road_seeds(sim: Path, tmp_path: Path) -> None:

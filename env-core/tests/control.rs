@@ -4,7 +4,7 @@ mod common;
 
 use env_core::Side;
 use env_core::control::{ControlContext, Locked, TensionerController};
-use env_core::hydraulics::{HydraulicParams, Valve};
+use env_core::hydraulics::Valve;
 use env_core::scenario::ScenarioSpec;
 use env_core::vehicle::params::Scheme;
 use env_core::vehicle::run::Run;
@@ -84,17 +84,8 @@ fn the_context_reads_the_state_the_measurements_do() {
 
 #[test]
 fn a_controller_that_holds_theta0_holds_it_better_than_the_locked_valve() {
-    // The paper's linear valve. With the orifice valve a proportional hold
-    // settles 1.2 mrad off θ0 whatever its gain (measured at 5e-3 and 2e-2
-    // m/rad), twice the locked column's drift: a gain-independent offset,
-    // as the valve's asymmetric metering at the pretension would give
-    // (supply − p_L = 5.2 MPa to fill, p_L − return = 10.3 MPa to drain)
-    // to a spool chattering with the shoe-passing ripple. This test checks
-    // the controller interface, not the valve.
     let drift = |controller: &mut dyn TensionerController| {
-        let mut params = common::params(Scheme::Symplectic, 1e-4);
-        params.hydraulics = HydraulicParams::paper();
-        let mut run = Run::new(params, &spec()).unwrap();
+        let mut run = Run::new(common::params(Scheme::Symplectic, 1e-4), &spec()).unwrap();
         let theta0 = run.vehicle().params().tensioner.theta0;
         // Mean of θ − θ0 over the last second: the slow drift a servo
         // removes (the 30 Hz shoe-passing ripple is beyond its bandwidth).

@@ -468,8 +468,8 @@ fn an_env_with_the_orifice_valve_snapshots_and_continues_bit_identically() {
 
 #[test]
 fn a_locked_column_driven_across_cavitation_returns_to_its_pressure() {
-    // The piston swings ±0.88 mm about the pretension at 7.5 Hz, so p_L
-    // passes the +15.8 MPa of cavitation twice a cycle. A shut column's p_L
+    // The piston swings ±1.4 mm about the pretension at 7.5 Hz, so p_L
+    // passes the +21.1 MPa of cavitation twice a cycle. A shut column's p_L
     // is a function of the piston's travel alone: after whole cycles it is
     // back where it started. Stepped explicitly at the vehicle's 1/3000 s,
     // as the vehicle's integrator steps it. Integrating p_L itself, whose
@@ -479,7 +479,7 @@ fn a_locked_column_driven_across_cavitation_returns_to_its_pressure() {
     let o = orifice_of(&p).clone();
     let p0 = OPERATING_LOAD_PRESSURE;
     let k_both = p.pressure_per_volume() * p.piston_area;
-    let (stroke, omega) = (8e6 / k_both, 2.0 * std::f64::consts::PI * 7.5);
+    let (stroke, omega) = (13e6 / k_both, 2.0 * std::f64::consts::PI * 7.5);
     let (h, per_cycle, cycles) = (1.0 / 3000.0, 400, 100);
     let mut unit = HydraulicUnit {
         params: &p,

@@ -6,11 +6,14 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::{PI, TAU};
 
+/// Class D with independent tracks, whose generator the direct sums here
+/// re-compute (the coherent default is checked in `road_coherence.rs`).
 fn class_d(length: f64, dx: f64) -> Iso8608 {
     Iso8608 {
         class: RoadClass::D,
         length,
         dx,
+        coherence: Coherence::Independent,
         ..Iso8608::default()
     }
 }
@@ -428,7 +431,7 @@ fn bumps_add_onto_a_random_road_from_the_rough_section_start() {
         length: 200.0,
         seed: Some(4),
         bumps: vec![bump],
-        coherence: Coherence::Independent,
+        coherence: Coherence::default(),
     };
     let bumped = spec.build().unwrap();
     assert!(bumped.name.ends_with("1bumps"));

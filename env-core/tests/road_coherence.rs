@@ -240,21 +240,27 @@ fn a_coherent_road_mixes_each_harmonic_and_keeps_the_left_side() {
 }
 
 #[test]
-fn the_default_is_independent_and_absent_from_json() {
-    assert_eq!(Iso8608::default().coherence, Coherence::Independent);
+fn the_default_is_isotropic_over_the_gauge_and_absent_from_json() {
+    // From model version 3. The reference vehicle's gauge is its width.
+    assert_eq!(Iso8608::default().coherence, isotropic());
+    assert_eq!(env_core::VehicleParams::default().hull.gauge, GAUGE);
     let spec = ScenarioSpec::class_d(20.0, 1);
     let json = serde_json::to_value(&spec).unwrap();
     assert!(json.get("coherence").is_none(), "{json}");
-    let coherent: ScenarioSpec = serde_json::from_str(
+    let independent: ScenarioSpec = serde_json::from_str(
         r#"{"kind": "iso8608", "class": "D", "speed_kmh": 20, "length": 200, "seed": 1,
-            "coherence": {"isotropic": {"track_width": 2.8}}}"#,
+            "coherence": "independent"}"#,
     )
     .unwrap();
-    let ScenarioSpec::Iso8608 { coherence, .. } = &coherent else {
-        panic!("{coherent:?}")
+    let ScenarioSpec::Iso8608 { coherence, .. } = &independent else {
+        panic!("{independent:?}")
     };
-    assert_eq!(*coherence, isotropic());
-    let (a, b) = (spec.build().unwrap(), coherent.build().unwrap());
+    assert_eq!(*coherence, Coherence::Independent);
+    assert_eq!(
+        serde_json::to_value(&independent).unwrap()["coherence"],
+        "independent"
+    );
+    let (a, b) = (spec.build().unwrap(), independent.build().unwrap());
     assert!(a.road.left == b.road.left, "the left side changed");
     assert!(a.road.right != b.road.right, "the right side did not");
 }
@@ -302,9 +308,13 @@ fn the_training_mix_draws_roads_of_its_coherence() {
         panic!("{drawn:?}")
     };
     assert_eq!(coherence, isotropic());
-    let plain = ScenarioSpec::default().sample(&mut ChaCha8Rng::seed_from_u64(2));
+    let independent = ScenarioSpec::Train(env_core::scenario::TrainMix {
+        coherence: Coherence::Independent,
+        ..Default::default()
+    })
+    .sample(&mut ChaCha8Rng::seed_from_u64(2));
     assert!(matches!(
-        plain,
+        independent,
         ScenarioSpec::Iso8608 {
             coherence: Coherence::Independent,
             ..

@@ -16,7 +16,7 @@ fn iso(seed: Option<u64>) -> ScenarioSpec {
         length: 30.0,
         seed,
         bumps: Vec::new(),
-        coherence: Coherence::Independent,
+        coherence: Coherence::default(),
     }
 }
 
@@ -99,7 +99,7 @@ fn a_reset_option_may_be_random_too_and_is_checked_first() {
             };
             MAX_BUMPS + 1
         ],
-        coherence: Coherence::Independent,
+        coherence: Coherence::default(),
     };
     let err = e.reset(None, &options(bumps)).unwrap_err().to_string();
     assert!(err.contains("scenario.bumps = 101"), "{err}");
@@ -119,7 +119,7 @@ fn the_json_of_configs_and_episodes_keeps_its_shape() {
             length: 100.0,
             seed: None,
             bumps: Vec::new(),
-            coherence: Coherence::Independent,
+            coherence: Coherence::default(),
         }
     );
     let train: EnvConfig =

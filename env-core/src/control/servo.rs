@@ -17,18 +17,17 @@ pub const PLANT_SIGN: f64 = -1.0;
 /// Gains for this vehicle, u in metres of spool per radian of θ error:
 /// the genetic-algorithm search of baselines' `tune`,
 /// `tensiongym-sim tune --seed 1 --out baselines/gains/tuned.toml` (16
-/// candidates, 10 generations, 99 s on this project's 2-core machine;
+/// candidates, 10 generations, 128 s on this project's 2-core machine;
 /// the record is in `baselines/gains/tuned.toml`), rounded to 4 digits,
 /// re-run for model version 3 (version 2's search gave Kp 0.05768, Ki
-/// 0.002518, Kd 3.877e-4; on version 3's orifice valve those hunt by ±1
-/// mrad on the parked vehicle). For scale: the open valve makes the arm an
+/// 0.002518, Kd 3.877e-4). For scale: the open valve makes the arm an
 /// integrator, dθ/dt ≈ −Kq x_v / (A |dL1/dθ|) ≈ −2.7e3 rad/s per metre at
-/// θ0, so Kp = 0.0105 puts the crossover near 30 rad/s, and the integral
-/// term, with its zero at Ki/Kp ≈ 2 1/s, removes the offsets.
+/// θ0, so Kp = 0.0513 puts the crossover near 140 rad/s; the derivative
+/// term damps the loop that closes through the suspension (see the README).
 pub const TUNED: PidGains = PidGains {
-    kp: 0.01053,
-    ki: 0.02272,
-    kd: 2.503e-6,
+    kp: 0.05132,
+    ki: 0.03285,
+    kd: 1.806e-4,
 };
 
 /// The servo's state for both sides.

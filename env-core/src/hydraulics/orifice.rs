@@ -51,12 +51,16 @@ pub const PAPER_FLOW_PRESSURE_COEFF: f64 = 1.67e-11;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct OrificeParams {
-    /// p_s, supply pressure (Pa, absolute). 15.7 MPa puts the pretension
-    /// p_L ≈ 10.4 MPa at 2/3 of the supply-to-return drop: the sizing rule
-    /// for a servo valve's design point, where it passes the most power to
-    /// the load (Merritt 1967 ch. 5; Moog, "Electrohydraulic Valves… A
-    /// Technical Look": valve drop = one third of supply). Below the 21 MPa
-    /// (3000 psi) that servo valves are commonly rated for.
+    /// p_s, supply pressure (Pa, absolute). 21 MPa (3000 psi), the pressure
+    /// servo valves are commonly rated at (Moog's catalogues rate their
+    /// valves' flow at 210 bar). It puts the pretension p_L ≈ 10.4 MPa at
+    /// half the supply-to-return drop, so the valve can push the working
+    /// peaks of the track's tension. 15.7 MPa, which would put the
+    /// pretension at the 2/3 of the drop that sizes a servo valve's design
+    /// point for the most power (Merritt 1967 ch. 5), was tried first: the
+    /// valve then cannot push p_L past the supply, which the tension's
+    /// swings reach on flat road at 10 km/h, and the envelope PID's RMS
+    /// |L − L0| over the obstacles doubled against the paper's valve.
     pub supply_pressure: f64,
     /// p_r, return (tank) pressure (Pa, absolute): one standard atmosphere,
     /// 101 325 Pa, for a vented tank; the paper takes it as zero gauge.
@@ -76,8 +80,8 @@ pub struct OrificeParams {
     /// w, area gradient of each metering edge (m of port width per m of
     /// spool travel). Fitted so that the valve's ∂Q_L/∂x at the operating
     /// point is the paper's Kq: w = Kq / (Cd sqrt((p_s − p_r − p_L0) / ρ))
-    /// ≈ 0.051 m, the full periphery of a 16 mm spool: a large valve
-    /// (≈ 830 L/min at 5 mm and 70 bar of valve drop), as the paper's
+    /// ≈ 0.036 m, the full periphery of an 11 mm spool: a large valve
+    /// (≈ 590 L/min at 5 mm and 70 bar of valve drop), as the paper's
     /// Kq = 2.4 m²/s implies.
     pub area_gradient: f64,
     /// C_l, total internal leakage across the piston and the valve's null
@@ -95,7 +99,7 @@ pub struct OrificeParams {
 
 impl Default for OrificeParams {
     fn default() -> Self {
-        let (supply_pressure, return_pressure) = (15.7e6, 101_325.0);
+        let (supply_pressure, return_pressure) = (21e6, 101_325.0);
         let (discharge_coeff, density) = (0.61, 870.0);
         let drop = supply_pressure - return_pressure - OPERATING_LOAD_PRESSURE;
         Self {
@@ -283,7 +287,7 @@ impl OrificeParams {
     /// defaults linearise to the paper's Kc: for a critically centred
     /// valve −∂Q_L/∂p_L = Q_L / (2 (p_s − p_r − p_L)) = Kq x / (2 Δp), zero
     /// at null and growing with the opening, so x0 = 2 Kc Δp / Kq
-    /// (≈ 0.072 mm, Q_L ≈ 10.4 L/min).
+    /// (≈ 0.15 mm, Q_L ≈ 21 L/min).
     pub fn operating_spool(&self) -> f64 {
         let drop = self.supply_pressure - self.return_pressure - OPERATING_LOAD_PRESSURE;
         2.0 * PAPER_FLOW_PRESSURE_COEFF * drop / PAPER_FLOW_GAIN
