@@ -81,3 +81,16 @@ def test_results_are_bit_identical_to_the_recorded_digests(sim: Path, tmp_path: 
         pytest.fail(f"recorded the digests of model version {version}; rerun without TENSIONGYM_RECORD_GOLDEN")
     assert version in recorded, f"no digests recorded for model version {version} (TENSIONGYM_RECORD_GOLDEN=1)"
     assert found == recorded[version]
+
+
+def test_the_model_version_2_preset_reproduces_its_digest(sim: Path, tmp_path: Path) -> None:
+    # Model version 2's vehicle (docs/presets/model-version-2.toml) on its
+    # independent roads gives version 2's locked class-D log bit for bit:
+    # the refactors of version 3 left that model alone. (Its envelope-PID
+    # run is not kept: version 3 re-tuned the gains.)
+    preset = Path(__file__).parents[1] / "docs" / "presets" / "model-version-2.toml"
+    found = _sim_csv_digest(
+        sim, tmp_path, "--scenario", "iso8608", "--class", "D", "--speed-kmh", "20", "--length", "100",
+        "--seed", "1", "--tensioner", "locked", "--coherence", "independent", "--params", str(preset),
+    )
+    assert found == json.loads(DIGESTS.read_text())["2"]["class_d_locked"]
