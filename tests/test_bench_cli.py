@@ -38,6 +38,20 @@ FIGURES = [
 ]
 
 
+def test_the_paper_hydraulics_run_all_three_robustness_variants(sim: Path, tmp_path: Path) -> None:
+    out = tmp_path / "bench"
+    preset = Path(__file__).parents[1] / "docs" / "presets" / "paper-hydraulics.toml"
+    proc = run(
+        sim, "bench", "--controllers", "envelope-pid", "--scenarios", "obstacles", "--seeds", "1..1",
+        "--duration", "2", "--no-series", "--params", str(preset), "--out", str(out),
+    )
+    assert proc.returncode == 0, proc.stderr
+    with (out / "metrics.csv").open() as f:
+        scenarios = sorted(r["scenario"] for r in csv.DictReader(f))
+    assert scenarios == ["obstacles", "obstacles_Ctc+100%", "obstacles_Kc-50%", "obstacles_Kq+50%"]
+    assert "skipping" not in proc.stderr
+
+
 def test_a_short_bench_writes_every_metric_and_figure(sim: Path, tmp_path: Path) -> None:
     out = tmp_path / "bench"
     proc = run(
@@ -57,9 +71,12 @@ def test_a_short_bench_writes_every_metric_and_figure(sim: Path, tmp_path: Path)
     assert reported.returncode == 0, reported.stderr
     with (out / "aggregates.csv").open() as f:
         means = list(csv.DictReader(f))
-    # 4 controllers × 2 scenarios × 2 seeds, plus the 3 robustness runs.
-    assert len(runs) == 4 * 2 * 2 + 3
-    assert {r["scenario"] for r in runs} >= {"obstacles", "d30", "obstacles_Kq+50%", "obstacles_Kc-50%", "obstacles_Ctc+100%"}
+    # 4 controllers × 2 scenarios × 2 seeds, plus the robustness runs: Kc
+    # − 50 % needs the paper's hydraulics (the default orifice valve has no
+    # Kc of its own), and the bench says so.
+    assert len(runs) == 4 * 2 * 2 + 2
+    assert {r["scenario"] for r in runs} >= {"obstacles", "d30", "obstacles_Kq+50%", "obstacles_Ctc+100%"}
+    assert "skipping the Kc-50% robustness run" in proc.stderr
     # The aggregates are the means over the seeds, recomputed here.
     for mean in means:
         members = [r for r in runs if r["controller"] == mean["controller"] and r["scenario"] == mean["scenario"]]
@@ -78,12 +95,12 @@ def test_a_short_bench_writes_every_metric_and_figure(sim: Path, tmp_path: Path)
     obstacle_runs = [r for r in runs if r["scenario"] == "obstacles" and r["controller"] == "locked"]
     assert obstacle_runs[0]["L_err_rms_m_left"] == obstacle_runs[1]["L_err_rms_m_left"]
     data = json.loads((out / "metrics.json").read_text())
-    assert len(data["rows"]) == len(runs) and len(means) == 4 * 2 + 3
+    assert len(data["rows"]) == len(runs) and len(means) == 4 * 2 + 2
     assert data["meta"]["seeds"] == [1, 2]
     # The series: the first seed of every nominal run and the robustness
     # runs, in the metrics window, named as the env's info columns.
     series = json.loads((out / "series.json").read_text())["runs"]
-    assert len(series) == 4 * 2 + 3 and {r["seed"] for r in series} == {1}
+    assert len(series) == 4 * 2 + 2 and {r["seed"] for r in series} == {1}
     for r in series:
         assert r["columns"]["time"] and all(len(v) == len(r["columns"]["time"]) for v in r["columns"].values())
         wanted = {"envelope_error_left", "theta_ref_right", "span_tension_left_roller4_idler", "heave"}

@@ -38,7 +38,8 @@ FILES: dict[str, bytes] = {
     "long.bin": bytes(8 * 1_200_001),
     "step_1e-12.toml": b"[integration]\nstep = 1e-12\n",
     "step_1e-6.toml": b"[integration]\nstep = 1e-6\n",
-    "step_2e-4.toml": b'[integration]\nscheme = "rk4"\nstep = 2e-4\n',
+    # RK4 with the explicit friction takes 2e-4 s, semi-implicit Euler not.
+    "step_2e-4.toml": b'[integration]\nscheme = "rk4"\nfriction = "explicit"\nstep = 2e-4\n',
     "broken.toml": b"[integration\nstep = 1e-4\n",
     "unknown.toml": b"[integration]\nstepp = 1e-4\n",
     "long_chain.toml": b"[track]\nshoes = 86\n",
@@ -200,8 +201,9 @@ SIM_CASES = [
             (("--csv", "{tmp}/no/such/dir/a.csv"), ("--csv", "no/such/dir")),
         ]
     ],
-    sim("run", "--scenario", "iso8608", "--speed-kmh", "0.5", "--length", "1000",
-        needles=("--speed-kmh 0.5", "--length 1000", "physics steps")),
+    # 2000 m at 0.5 km/h: 14,400 s, 4.3e7 steps of 1/3000 s.
+    sim("run", "--scenario", "iso8608", "--speed-kmh", "0.5", "--length", "2000",
+        needles=("--speed-kmh 0.5", "--length 2000", "physics steps")),
     # render
     *[
         sim_with("render", {"--scenario": "flat", "--duration": "1", "--png": "{tmp}/x.png"}, *args, needles=needles)
