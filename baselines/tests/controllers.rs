@@ -60,7 +60,6 @@ impl Parked {
         self.data.inputs = Inputs {
             valve,
             drive_torque,
-            ..Inputs::default()
         };
         self.vehicle.step(&mut self.data).unwrap();
     }

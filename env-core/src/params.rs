@@ -66,8 +66,10 @@ impl VehicleParams {
         use crate::vehicle::drive_line::DriveLine;
         use crate::vehicle::params::{FrictionUpdate, ToothProfile};
         use crate::vehicle::rubber::RunningGear;
-        let mut p = Self::default();
-        p.hydraulics = HydraulicParams::paper();
+        let mut p = Self {
+            hydraulics: HydraulicParams::paper(),
+            ..Self::default()
+        };
         p.suspension.torsion_preload = [14240.0, 11196.0, 10586.0, 10029.0, 9649.0, 13351.0];
         p.track.running_offset = 0.003565;
         p.contact.tooth_profile = ToothProfile::Notch;
