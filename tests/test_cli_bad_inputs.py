@@ -33,12 +33,13 @@ FILES: dict[str, bytes] = {
     "a0.bin": b"",
     "nan.bin": struct.pack("<2f", 0.0, math.nan),
     "inf.bin": struct.pack("<2f", math.inf, 0.0),
-    # One step past 3.6e7 physics steps: 100 a step at the default
-    # control_period 0.01 s and integration.step 1e-4 s.
-    "long.bin": bytes(8 * 360_001),
+    # One step past 3.6e7 physics steps: 30 a step at the default
+    # control_period 0.01 s and integration.step 1/3000 s.
+    "long.bin": bytes(8 * 1_200_001),
     "step_1e-12.toml": b"[integration]\nstep = 1e-12\n",
     "step_1e-6.toml": b"[integration]\nstep = 1e-6\n",
-    "step_2e-4.toml": b'[integration]\nscheme = "rk4"\nstep = 2e-4\n',
+    # RK4 with the explicit friction takes 2e-4 s, semi-implicit Euler not.
+    "step_2e-4.toml": b'[integration]\nscheme = "rk4"\nfriction = "explicit"\nstep = 2e-4\n',
     "broken.toml": b"[integration\nstep = 1e-4\n",
     "unknown.toml": b"[integration]\nstepp = 1e-4\n",
     "long_chain.toml": b"[track]\nshoes = 86\n",
@@ -99,7 +100,7 @@ SIM_CASES = [
     rollout(envs="2", actions="a8.bin", needles=("--actions", "8 bytes", "--num-envs 2")),
     rollout(actions="nan.bin", needles=("--actions", "NaN")),
     rollout(actions="inf.bin", needles=("--actions", "inf")),
-    rollout(actions="long.bin", needles=("--actions", "360001 steps")),
+    rollout(actions="long.bin", needles=("--actions", "1200001 steps")),
     sim("rollout", "--config", "{tmp}/missing.json", "--num-envs", "1", "--seed", "1", "--actions", "{tmp}/a8.bin",
         "--out", "{tmp}/o.bin", needles=("--config", "missing.json")),
     sim("rollout", "--config", "{tmp}", "--num-envs", "1", "--seed", "1", "--actions", "{tmp}/a8.bin",
@@ -200,8 +201,9 @@ SIM_CASES = [
             (("--csv", "{tmp}/no/such/dir/a.csv"), ("--csv", "no/such/dir")),
         ]
     ],
-    sim("run", "--scenario", "iso8608", "--speed-kmh", "0.5", "--length", "1000",
-        needles=("--speed-kmh 0.5", "--length 1000", "physics steps")),
+    # 2000 m at 0.5 km/h: 14,400 s, 4.3e7 steps of 1/3000 s.
+    sim("run", "--scenario", "iso8608", "--speed-kmh", "0.5", "--length", "2000",
+        needles=("--speed-kmh 0.5", "--length 2000", "physics steps")),
     # render
     *[
         sim_with("render", {"--scenario": "flat", "--duration": "1", "--png": "{tmp}/x.png"}, *args, needles=needles)

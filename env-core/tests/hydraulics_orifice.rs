@@ -112,13 +112,13 @@ fn run(
         params: p,
         valve,
         cylinder_velocity: velocity,
-        y: [p0, 0.0],
+        y: [p.column(p0), 0.0],
     };
     for k in 0..(t_end / h).round() as usize {
         rk4.step(&mut unit, k as f64 * h, h);
-        each((k + 1) as f64 * h, unit.y[0]);
+        each((k + 1) as f64 * h, p.load_pressure(unit.y[0]));
     }
-    unit.y[0]
+    p.load_pressure(unit.y[0])
 }
 
 #[test]
@@ -214,11 +214,13 @@ fn a_locked_column_pushed_in_rises_as_the_bulk_modulus_says() {
 }
 
 #[test]
-fn the_pressure_rate_keeps_each_chambers_oil_account() {
+fn the_column_rate_keeps_each_chambers_oil_account() {
     // Each chamber (Vt/2, bulk modulus βe) gains pressure at
     // (2 βe / Vt) × its net inflow; a chamber at p_v stays there. p_L's
     // rate is A's minus B's: re-computed here from the edge flows, the
     // piston's swept flow, the leakage and the relief, chamber by chamber.
+    // The state's coordinate s moves as p_L while both chambers hold
+    // liquid and twice as fast past cavitation (ds/dp_L = 2 there).
     let p = HydraulicParams::orifice();
     let o = orifice_of(&p).clone();
     let mut rng = ChaCha8Rng::seed_from_u64(18);
@@ -237,10 +239,10 @@ fn the_pressure_rate_keeps_each_chambers_oil_account() {
         let c = o.chambers(pl);
         let expected = if c.b <= o.vapour_pressure && pl > o.cavitation_load_pressure() {
             cavitated += 1;
-            dp_a
+            2.0 * dp_a
         } else if c.a <= o.vapour_pressure && pl < -o.cavitation_load_pressure() {
             cavitated += 1;
-            -dp_b
+            -2.0 * dp_b
         } else {
             liquid += 1;
             // Both liquid: eq. 6, (4 βe / Vt)(Q_L − A dL1/dt − C_l p_L − relief).
@@ -250,7 +252,7 @@ fn the_pressure_rate_keeps_each_chambers_oil_account() {
                     - o.leakage_coeff * pl
                     - p.relief_flow(pl))
         };
-        let got = p.rates(&at(pl), open(x), vel).load_pressure;
+        let got = p.rates(&at(pl), open(x), vel).column;
         assert!(
             (got - expected).abs() <= 1e-9 * expected.abs().max(1e6),
             "p_L {pl}, x {x}, v {vel}: {got} vs {expected}"
@@ -286,11 +288,18 @@ fn the_relief_valve_still_bounds_the_pressure() {
 }
 
 #[test]
-fn the_paper_preset_is_todays_model_bit_for_bit() {
-    // Today's rates, as the paper's eqs 5, 6 and 8 were coded before the
-    // model field existed, against the preset on random states.
+fn the_paper_preset_is_model_version_2s_hydraulics_bit_for_bit() {
+    // The rates of model version 2's default, as the paper's eqs 5, 6 and
+    // 8 were coded before the model field existed, against the preset on
+    // random states. It differs from today's default in the model alone.
     let p = HydraulicParams::paper();
-    assert_eq!(p, HydraulicParams::default());
+    assert_eq!(
+        p,
+        HydraulicParams {
+            model: HydraulicModel::Paper,
+            ..HydraulicParams::default()
+        }
+    );
     let today = |pl: f64, x: f64, vel: f64| {
         let load_flow = p.flow_gain * x - p.flow_pressure_coeff * pl;
         let net = load_flow - p.leakage_coeff * pl - p.relief_flow(pl) - p.piston_area * vel;
@@ -301,19 +310,22 @@ fn the_paper_preset_is_todays_model_bit_for_bit() {
         let pl = -50e6 + 100e6 * rng.random::<f64>();
         let x = p.spool_max * (2.0 * rng.random::<f64>() - 1.0);
         let vel = 2.0 * rng.random::<f64>() - 1.0;
-        let got = p.rates(&at(pl), open(x), vel).load_pressure;
+        let got = p.rates(&at(pl), open(x), vel).column;
         assert_eq!(got.to_bits(), today(pl, x, vel).to_bits());
-        let locked = p.rates(&at(pl), Valve::Locked, vel).load_pressure;
+        let locked = p.rates(&at(pl), Valve::Locked, vel).column;
         let locked_today =
             4.0 * p.bulk_modulus / p.oil_volume * (-p.relief_flow(pl) - p.piston_area * vel);
         assert_eq!(locked.to_bits(), locked_today.to_bits());
     }
-    // A config without the field is the paper's.
+    // A config without the field is the orifice model's, from model
+    // version 3; `model = "paper"` selects the preset.
     let mut json = serde_json::to_value(VehicleParams::default()).unwrap();
-    assert_eq!(json["hydraulics"]["model"], "paper");
+    assert!(json["hydraulics"]["model"]["orifice"].is_object());
     json["hydraulics"].as_object_mut().unwrap().remove("model");
     let old: VehicleParams = serde_json::from_value(json).unwrap();
     assert_eq!(old, VehicleParams::default());
+    let paper: HydraulicParams = serde_json::from_str(r#"{"model": "paper"}"#).unwrap();
+    assert_eq!(paper, p);
     let chosen: HydraulicParams =
         serde_json::from_str(r#"{"model": {"orifice": {"supply_pressure": 2.1e7}}}"#).unwrap();
     assert_eq!(orifice_of(&chosen).supply_pressure, 2.1e7);
@@ -411,7 +423,11 @@ fn a_vehicle_with_the_orifice_valve_settles_at_the_same_pretension() {
             a.load_pressure,
             b.load_pressure
         );
-        assert!((b.load_pressure / OPERATING_LOAD_PRESSURE - 1.0).abs() < 0.01);
+        assert!(
+            (b.load_pressure / OPERATING_LOAD_PRESSURE - 1.0).abs() < 0.01,
+            "{} against the operating point {OPERATING_LOAD_PRESSURE}",
+            b.load_pressure
+        );
         assert!(
             b.envelope_error.abs() < 0.005,
             "L − L0 = {}",
@@ -448,4 +464,41 @@ fn an_env_with_the_orifice_valve_snapshots_and_continues_bit_identically() {
     let mut restored = Env::valve_mode(config).unwrap();
     restored.restore(&bytes).unwrap();
     assert_eq!(original, steps(&mut restored));
+}
+
+#[test]
+fn a_locked_column_driven_across_cavitation_returns_to_its_pressure() {
+    // The piston swings ±1.4 mm about the pretension at 7.5 Hz, so p_L
+    // passes the +21.1 MPa of cavitation twice a cycle. A shut column's p_L
+    // is a function of the piston's travel alone: after whole cycles it is
+    // back where it started. Stepped explicitly at the vehicle's 1/3000 s,
+    // as the vehicle's integrator steps it. Integrating p_L itself, whose
+    // rate halves at the bound, each crossing step took the wrong rate for
+    // part of the step, and the column drifted.
+    let p = HydraulicParams::orifice();
+    let o = orifice_of(&p).clone();
+    let p0 = OPERATING_LOAD_PRESSURE;
+    let k_both = p.pressure_per_volume() * p.piston_area;
+    let (stroke, omega) = (13e6 / k_both, 2.0 * std::f64::consts::PI * 7.5);
+    let (h, per_cycle, cycles) = (1.0 / 3000.0, 400, 100);
+    let mut unit = HydraulicUnit {
+        params: &p,
+        valve: Valve::Locked,
+        cylinder_velocity: 0.0,
+        y: [p.column(p0), 0.0],
+    };
+    let (mut dy, mut highest) = (Vec::new(), f64::NEG_INFINITY);
+    for k in 0..per_cycle * cycles {
+        // Pushed in first: dL1/dt = −stroke ω cos(ω t).
+        unit.cylinder_velocity = -stroke * omega * (omega * k as f64 * h).cos();
+        env_core::integrate::Ode::rates(&mut unit, 0.0, &mut dy);
+        unit.y[0] += h * dy[0];
+        highest = highest.max(p.load_pressure(unit.y[0]));
+    }
+    assert!(highest > o.cavitation_load_pressure() + 1e6, "{highest}");
+    let end = p.load_pressure(unit.y[0]);
+    assert!(
+        (end - p0).abs() < 1e3,
+        "p_L {end} Pa after {cycles} cycles, from {p0}"
+    );
 }

@@ -1,20 +1,23 @@
 //! The tensioner's hydraulic unit: a servo valve feeding a symmetric cylinder
 //! (paper Fig. 2, eqs 5–8), as a small ODE subsystem.
 //!
-//! State: the load pressure p_L (Pa) and, when a spool lag is configured, the
-//! spool displacement v (m). Inputs: the spool command (m) and the cylinder's
+//! State: the oil column's coordinate (Pa; p_L itself in the paper's model,
+//! see [`HydraulicParams::load_pressure`]) and, when a spool lag is
+//! configured, the spool displacement v (m). Inputs: the spool command (m) and the cylinder's
 //! extension rate dL1/dt (m/s).
 //!
 //! Two models, chosen by [`HydraulicParams::model`]:
-//! - [`HydraulicModel::Paper`] (the default): the paper's assumptions hold:
+//! - [`HydraulicModel::Paper`] (the default up to model version 2, now the
+//!   `paper` preset that reproduces the paper's figures): its assumptions hold:
 //!   no pipe losses, constant oil properties, constant supply and zero
 //!   return pressure, a linear valve (eq. 5, whatever the supply pressure),
 //!   no friction, and p_L of either sign without bound. Its constants are
 //!   the paper's as printed ([`HydraulicParams::paper`]).
-//! - [`HydraulicModel::Orifice`]: an orifice-flow valve between supply and
-//!   return pressure, chamber pressures bounded below by cavitation, and a
-//!   leakage of a servo cylinder's order ([`orifice`]); it linearises to the
-//!   paper's Kq and Kc at the pretension.
+//! - [`HydraulicModel::Orifice`] (the default from model version 3): an
+//!   orifice-flow valve between supply and return pressure, chamber
+//!   pressures bounded below by cavitation, and a leakage of a servo
+//!   cylinder's order ([`orifice`]); it linearises to the paper's Kq and Kc
+//!   at the pretension.
 //!
 //! Two limits are added to both, documented on their fields: the spool
 //! saturates at ±[`HydraulicParams::spool_max`], and a relief valve bleeds
@@ -28,16 +31,15 @@ use crate::error::{self, ParamError};
 pub use orifice::OrificeParams;
 
 /// Which valve and cylinder model the unit follows.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum HydraulicModel {
     /// The paper's linear valve and unbounded p_L (eqs 5–8), with
     /// `flow_gain`, `flow_pressure_coeff` and `leakage_coeff`.
-    #[default]
     Paper,
     /// The orifice valve with supply and return pressure, cavitation and
     /// its own leakage; `flow_gain`, `flow_pressure_coeff` and
-    /// `leakage_coeff` are then unused.
+    /// `leakage_coeff` are then unused. The default from model version 3.
     Orifice(OrificeParams),
 }
 
@@ -48,9 +50,10 @@ impl HydraulicModel {
     }
 }
 
-/// Constants of the hydraulic unit. `Default` holds the paper's values
-/// (section 2.2, exponents restored) and the spool range and relief pressure
-/// of `vehicle.md`.
+/// Constants of the hydraulic unit. `Default` is the orifice model
+/// ([`Self::orifice`]); the other constants are the paper's (section 2.2,
+/// exponents restored), with the spool range and relief pressure of
+/// `vehicle.md`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct HydraulicParams {
@@ -84,10 +87,10 @@ pub struct HydraulicParams {
     /// First-order spool lag (s); 0 means the spool follows its command at
     /// once, as in the paper.
     pub spool_time_constant: f64,
-    /// The valve and cylinder model: `paper` (the default) or
-    /// `{ orifice = { … } }`.
-    /// Configs without it load as `paper`. Snapshots carry it (in the
-    /// episode's parameters), hence snapshot format version 4.
+    /// The valve and cylinder model: `{ orifice = { … } }` (the default from
+    /// model version 3) or `paper`. Configs without it load as the orifice
+    /// model with its defaults. Snapshots carry it (in the episode's
+    /// parameters), hence snapshot format version 4.
     pub model: HydraulicModel,
 }
 
@@ -104,8 +107,14 @@ impl Default for HydraulicParams {
             relief_pressure: 35e6,
             relief_coeff: 2e-9,
             spool_time_constant: 0.0,
-            model: HydraulicModel::Paper,
+            model: HydraulicModel::Orifice(OrificeParams::default()),
         }
+    }
+}
+
+impl Default for HydraulicModel {
+    fn default() -> Self {
+        Self::Orifice(OrificeParams::default())
     }
 }
 
@@ -119,40 +128,42 @@ pub enum Valve {
     Locked,
 }
 
-/// The hydraulic unit's state.
+/// The hydraulic unit's state, as the forces read it.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct HydraulicState {
-    /// p_L, load pressure across the piston (Pa).
+    /// p_L, load pressure across the piston (Pa), converted from the
+    /// column's coordinate ([`HydraulicParams::state`]).
     pub load_pressure: f64,
     /// v, spool displacement (m). Integrated only with a spool lag; otherwise
     /// [`HydraulicParams::spool`] sets it from the command.
     pub spool: f64,
 }
 
-/// Time derivatives of [`HydraulicState`].
+/// Time derivatives of the unit's integrated state.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct HydraulicRates {
-    /// dp_L/dt (Pa/s).
-    pub load_pressure: f64,
+    /// The column coordinate's rate (Pa/s): dp_L/dt in the paper's model,
+    /// ds/dt ([`OrificeParams::column_rate`]) in the orifice model.
+    pub column: f64,
     /// dv/dt (m/s).
     pub spool: f64,
 }
 
 impl HydraulicParams {
-    /// The paper's printed constants with the linear valve: the default,
-    /// used to reproduce the paper's figures.
+    /// The paper's printed constants with the linear valve, used to
+    /// reproduce the paper's figures (the default up to model version 2).
     pub fn paper() -> Self {
-        Self::default()
+        Self {
+            model: HydraulicModel::Paper,
+            ..Self::default()
+        }
     }
 
     /// The orifice valve with cavitation and its sourced leakage
     /// ([`OrificeParams::default`]); volumes, area, bulk modulus, spool
-    /// range and relief as in the paper's preset.
+    /// range and relief as in the paper's preset. The default.
     pub fn orifice() -> Self {
-        Self {
-            model: HydraulicModel::Orifice(OrificeParams::default()),
-            ..Self::default()
-        }
+        Self::default()
     }
 
     /// Multiplies the valve's flow gain by `factor`: Kq in the paper's
@@ -189,6 +200,34 @@ impl HydraulicParams {
             o.validate()?;
         }
         Ok(())
+    }
+
+    /// p_L (Pa) from the oil column's coordinate, the unit's slot in the
+    /// state: the same number in the paper's model, whose p_L is its
+    /// state; [`OrificeParams::load_pressure`] in the orifice model.
+    pub fn load_pressure(&self, column: f64) -> f64 {
+        match &self.model {
+            HydraulicModel::Paper => column,
+            HydraulicModel::Orifice(o) => o.load_pressure(column),
+        }
+    }
+
+    /// The column coordinate (Pa) of load pressure `p_l`: the inverse of
+    /// [`Self::load_pressure`].
+    pub fn column(&self, p_l: f64) -> f64 {
+        match &self.model {
+            HydraulicModel::Paper => p_l,
+            HydraulicModel::Orifice(o) => o.column(p_l),
+        }
+    }
+
+    /// The state the forces read, from the column coordinate and the spool
+    /// as integrated.
+    pub fn state(&self, column: f64, spool: f64) -> HydraulicState {
+        HydraulicState {
+            load_pressure: self.load_pressure(column),
+            spool,
+        }
     }
 
     /// 4 βe / Vt, the oil's pressure stiffness per unit of flow (Pa/m³).
@@ -259,16 +298,13 @@ impl HydraulicParams {
             }
             _ => 0.0,
         };
-        let load_pressure = match &self.model {
+        let column = match &self.model {
             HydraulicModel::Paper => self.paper_pressure_rate(state, valve, cylinder_velocity),
             HydraulicModel::Orifice(o) => {
-                self.orifice_pressure_rate(o, state, valve, cylinder_velocity)
+                self.orifice_column_rate(o, state, valve, cylinder_velocity)
             }
         };
-        HydraulicRates {
-            load_pressure,
-            spool,
-        }
+        HydraulicRates { column, spool }
     }
 
     /// dp_L/dt of the paper's model (Pa/s).
@@ -291,11 +327,11 @@ impl HydraulicParams {
         self.pressure_per_volume() * net_flow
     }
 
-    /// dp_L/dt of the orifice model (Pa/s): eq. 6 per chamber, the valve's
+    /// ds/dt of the orifice model (Pa/s): eq. 6 per chamber, the valve's
     /// edge flows in, the swept flow, leakage and relief from A to B. A
     /// locked valve passes nothing and, as in the paper's fixed tensioner,
     /// leaks nothing.
-    fn orifice_pressure_rate(
+    fn orifice_column_rate(
         &self,
         o: &OrificeParams,
         state: &HydraulicState,
@@ -311,7 +347,7 @@ impl HydraulicParams {
             Valve::Locked => ((0.0, 0.0), 0.0),
         };
         let outflow = self.piston_area * cylinder_velocity + leakage + self.relief_flow(p_l);
-        o.pressure_rate(p_l, edges, outflow, self.pressure_per_volume())
+        o.column_rate(o.column(p_l), edges, outflow, self.pressure_per_volume())
     }
 
     /// The spool opening (m) that holds `load_pressure` steady with the

@@ -16,12 +16,19 @@
 //! flow is the textbook Q_L = Cd w x sqrt((p_s − p_r − sgn(x) p_L) / ρ).
 //!
 //! Cavitation: no chamber falls below the vapour pressure p_v. Past
-//! |p_L| = 2 (p_m − p_v) the expanding chamber holds p_v (its vapour takes
-//! up the volume) and only the other chamber, of volume Vt/2, is
+//! |p_L| = p_c = 2 (p_m − p_v) the expanding chamber holds p_v (its vapour
+//! takes up the volume) and only the other chamber, of volume Vt/2, is
 //! compressed: p_L then changes at half the rate, 2 βe / Vt per unit of
 //! flow, and the force is what that one chamber can give. The vapour is
 //! gone again when the piston returns to where it formed, so the column
 //! stays elastic; dissolved-air release, which needs a state, is left out.
+//!
+//! The state is not p_L but the column coordinate s ([`OrificeParams::column`]),
+//! (4 βe / Vt) × the oil displaced, which is linear in the piston's travel
+//! on both sides of p_c. Integrating p_L itself, whose rate halves at p_c,
+//! let every step that crossed p_c take the wrong rate for part of it: a
+//! locked column driven across p_c by the road crept by a few mrad of
+//! idler angle over 40 s (the README's "orifice" entry).
 
 use serde::{Deserialize, Serialize};
 
@@ -44,12 +51,16 @@ pub const PAPER_FLOW_PRESSURE_COEFF: f64 = 1.67e-11;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct OrificeParams {
-    /// p_s, supply pressure (Pa, absolute). 15.7 MPa puts the pretension
-    /// p_L ≈ 10.4 MPa at 2/3 of the supply-to-return drop: the sizing rule
-    /// for a servo valve's design point, where it passes the most power to
-    /// the load (Merritt 1967 ch. 5; Moog, "Electrohydraulic Valves… A
-    /// Technical Look": valve drop = one third of supply). Below the 21 MPa
-    /// (3000 psi) that servo valves are commonly rated for.
+    /// p_s, supply pressure (Pa, absolute). 21 MPa (3000 psi), the pressure
+    /// servo valves are commonly rated at (Moog's catalogues rate their
+    /// valves' flow at 210 bar). It puts the pretension p_L ≈ 10.4 MPa at
+    /// half the supply-to-return drop, so the valve can push the working
+    /// peaks of the track's tension. 15.7 MPa, which would put the
+    /// pretension at the 2/3 of the drop that sizes a servo valve's design
+    /// point for the most power (Merritt 1967 ch. 5), was tried first: the
+    /// valve then cannot push p_L past the supply, which the tension's
+    /// swings reach on flat road at 10 km/h, and the envelope PID's RMS
+    /// |L − L0| over the obstacles doubled against the paper's valve.
     pub supply_pressure: f64,
     /// p_r, return (tank) pressure (Pa, absolute): one standard atmosphere,
     /// 101 325 Pa, for a vented tank; the paper takes it as zero gauge.
@@ -69,8 +80,8 @@ pub struct OrificeParams {
     /// w, area gradient of each metering edge (m of port width per m of
     /// spool travel). Fitted so that the valve's ∂Q_L/∂x at the operating
     /// point is the paper's Kq: w = Kq / (Cd sqrt((p_s − p_r − p_L0) / ρ))
-    /// ≈ 0.051 m, the full periphery of a 16 mm spool: a large valve
-    /// (≈ 830 L/min at 5 mm and 70 bar of valve drop), as the paper's
+    /// ≈ 0.036 m, the full periphery of an 11 mm spool: a large valve
+    /// (≈ 590 L/min at 5 mm and 70 bar of valve drop), as the paper's
     /// Kq = 2.4 m²/s implies.
     pub area_gradient: f64,
     /// C_l, total internal leakage across the piston and the valve's null
@@ -88,7 +99,7 @@ pub struct OrificeParams {
 
 impl Default for OrificeParams {
     fn default() -> Self {
-        let (supply_pressure, return_pressure) = (15.7e6, 101_325.0);
+        let (supply_pressure, return_pressure) = (21e6, 101_325.0);
         let (discharge_coeff, density) = (0.61, 870.0);
         let drop = supply_pressure - return_pressure - OPERATING_LOAD_PRESSURE;
         Self {
@@ -207,30 +218,55 @@ impl OrificeParams {
         0.5 * (into_a + out_of_b)
     }
 
-    /// dp_L/dt (Pa/s) given the valve's edge flows and `outflow` (m³/s),
-    /// the flow that leaves chamber A for chamber B other than through the
-    /// valve (the piston's swept flow A dL1/dt, leakage, relief), with
-    /// `pressure_per_volume` = 4 βe / Vt. Each chamber of volume Vt/2 obeys
-    /// dp/dt = (2 βe / Vt) · net inflow (eq. 6 per chamber); a cavitated
-    /// chamber's pressure stays at p_v.
-    pub fn pressure_rate(
+    /// The column coordinate s (Pa) at load pressure `p_l`: p_L within
+    /// ±p_c, and ±p_c + 2 (p_L ∓ p_c) beyond, where a unit of displaced oil
+    /// moves p_L half as much. ds/dt is (4 βe / Vt) × the net flow on both
+    /// sides of p_c, so a shut column's s follows the piston exactly.
+    pub fn column(&self, p_l: f64) -> f64 {
+        let p_c = self.cavitation_load_pressure();
+        if p_l.abs() <= p_c {
+            p_l
+        } else {
+            (2.0 * p_l.abs() - p_c).copysign(p_l)
+        }
+    }
+
+    /// The load pressure p_L (Pa) at column coordinate `s`: the inverse of
+    /// [`Self::column`].
+    pub fn load_pressure(&self, s: f64) -> f64 {
+        let p_c = self.cavitation_load_pressure();
+        if s.abs() <= p_c {
+            s
+        } else {
+            (0.5 * (s.abs() + p_c)).copysign(s)
+        }
+    }
+
+    /// ds/dt (Pa/s) at column coordinate `s` given the valve's edge flows
+    /// and `outflow` (m³/s), the flow that leaves chamber A for chamber B
+    /// other than through the valve (the piston's swept flow A dL1/dt,
+    /// leakage, relief), with `pressure_per_volume` = 4 βe / Vt. Each
+    /// chamber of volume Vt/2 obeys dp/dt = (2 βe / Vt) · net inflow
+    /// (eq. 6 per chamber); a cavitated chamber's pressure stays at p_v,
+    /// and s moves twice as fast as p_L there.
+    pub fn column_rate(
         &self,
-        p_l: f64,
+        s: f64,
         (into_a, out_of_b): (f64, f64),
         outflow: f64,
         pressure_per_volume: f64,
     ) -> f64 {
         let half = 0.5 * pressure_per_volume;
-        let c = self.chambers(p_l);
         let rate_a = half * (into_a - outflow);
         let rate_b = half * (outflow - out_of_b);
-        let floor = self.vapour_pressure;
-        match (c.a <= floor, c.b <= floor) {
-            // B holds vapour: p_L = p_A − p_v follows A (while B's vapour
-            // would not collapse, i.e. while p_L stays past the bound).
-            (false, true) if p_l > self.cavitation_load_pressure() => rate_a,
-            (true, false) if p_l < -self.cavitation_load_pressure() => -rate_b,
-            _ => rate_a - rate_b,
+        let p_c = self.cavitation_load_pressure();
+        if s > p_c {
+            // B holds vapour: p_L = p_A − p_v follows A.
+            2.0 * rate_a
+        } else if s < -p_c {
+            -2.0 * rate_b
+        } else {
+            rate_a - rate_b
         }
     }
 
@@ -251,7 +287,7 @@ impl OrificeParams {
     /// defaults linearise to the paper's Kc: for a critically centred
     /// valve −∂Q_L/∂p_L = Q_L / (2 (p_s − p_r − p_L)) = Kq x / (2 Δp), zero
     /// at null and growing with the opening, so x0 = 2 Kc Δp / Kq
-    /// (≈ 0.072 mm, Q_L ≈ 10.4 L/min).
+    /// (≈ 0.15 mm, Q_L ≈ 21 L/min).
     pub fn operating_spool(&self) -> f64 {
         let drop = self.supply_pressure - self.return_pressure - OPERATING_LOAD_PRESSURE;
         2.0 * PAPER_FLOW_PRESSURE_COEFF * drop / PAPER_FLOW_GAIN
