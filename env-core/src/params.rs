@@ -58,10 +58,11 @@ pub enum LoadError {
 
 impl VehicleParams {
     /// The reference vehicle as model version 2 defaulted it: the notch
-    /// teeth, steel running gear, rigid drive line, the paper's hydraulics, the explicit friction at 1e-4 s, and that
-    /// model's static tune. Its runs reproduce version 2's figures bit for
-    /// bit on roads with independent tracks (`tests/test_golden_digest.py`),
-    /// so the README's version 2 figures can be re-made.
+    /// teeth, steel running gear, rigid drive line, the paper's hydraulics,
+    /// the explicit friction at 1e-4 s, and that model's static tune. On
+    /// roads with independent tracks its runs reproduce version 2's bit for
+    /// bit (`tests/test_golden_digest.py`), but for the tuned envelope PID,
+    /// whose gains version 3 re-tuned.
     pub fn model_version_2() -> Self {
         use crate::vehicle::drive_line::DriveLine;
         use crate::vehicle::params::{FrictionUpdate, ToothProfile};

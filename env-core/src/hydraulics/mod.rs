@@ -3,8 +3,8 @@
 //!
 //! State: the oil column's coordinate (Pa; p_L itself in the paper's model,
 //! see [`HydraulicParams::load_pressure`]) and, when a spool lag is
-//! configured, the spool displacement v (m). Inputs: the spool command (m) and the cylinder's
-//! extension rate dL1/dt (m/s).
+//! configured, the spool displacement v (m). Inputs: the spool command (m)
+//! and the cylinder's extension rate dL1/dt (m/s).
 //!
 //! Two models, chosen by [`HydraulicParams::model`]:
 //! - [`HydraulicModel::Paper`] (the default up to model version 2, now the

@@ -28,7 +28,7 @@
 //! on both sides of p_c. Integrating p_L itself, whose rate halves at p_c,
 //! let every step that crossed p_c take the wrong rate for part of it: a
 //! locked column driven across p_c by the road crept by a few mrad of
-//! idler angle over 40 s (the README's "orifice" entry).
+//! idler angle over 40 s (README, "What is built", `env-core::hydraulics`).
 
 use serde::{Deserialize, Serialize};
 

@@ -278,9 +278,9 @@ pub struct DriveParams {
     pub max_power: f64,
     /// Speed controller: sprocket torque per m/s of speed error (N m s/m).
     /// Chosen: 4e4, tuned on the rigid line's 15 kg m² sprocket. With the
-    /// compliant line it excites a 4.9 Hz mode of the drive against the
-    /// hull at 10 km/h; 2e4 would calm it but overshoots 30 km/h by 1.3
-    /// km/h, 5 s after the start (README, "Drive line").
+    /// compliant line it rings the drive against the hull at 10 km/h (8.2
+    /// Hz, sprocket speed std 10 %); 2e4 would calm it but overshoots
+    /// 30 km/h by 1.3 km/h, 5 s after the start (README, "Drive line").
     pub speed_kp: f64,
     /// Speed controller: sprocket torque per metre of integrated error (N m/m).
     pub speed_ki: f64,
