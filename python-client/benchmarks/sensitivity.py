@@ -59,6 +59,14 @@ VARIANTS: tuple[tuple[str, str, str, float], ...] = (
     ("cylinder leakage Ctc ×2", "physical", "hydraulics.model.orifice.leakage_coeff|hydraulics.leakage_coeff", 2.0),
     ("sprocket inertia ×½", "physical", "drive.sprocket_inertia", 0.5),
     ("sprocket inertia ×2", "physical", "drive.sprocket_inertia", 2.0),
+    # The arcs' backlash is twice root − pin radius (0.364 mm of radial
+    # play): these factors on the 15.364 mm root halve it and quadruple it.
+    ("tooth backlash ×½", "physical", "contact.tooth_arcs.root_radius", (0.015 + 0.5 * 0.000364) / 0.015364),
+    ("tooth backlash ×4", "physical", "contact.tooth_arcs.root_radius", (0.015 + 4.0 * 0.000364) / 0.015364),
+    ("rubber modulus ×½ (tyres and pads)", "physical", "contact.rubber.modulus", 0.5),
+    ("rubber modulus ×2 (tyres and pads)", "physical", "contact.rubber.modulus", 2.0),
+    ("powerpack inertia ×½", "physical", "drive.final_drive.engine_inertia", 0.5),
+    ("powerpack inertia ×2", "physical", "drive.final_drive.engine_inertia", 2.0),
 )
 
 # Headline columns compared, and the ones where lower is better (all).
