@@ -246,3 +246,37 @@ fn bad_rubber_configuration_is_refused_naming_the_field() {
     assert_eq!(VehicleParams::from_json(&rubber).unwrap(), p);
     assert!(rubber.contains(r#""running_gear":"rubber""#), "{rubber}");
 }
+
+#[test]
+fn a_tyre_over_a_shoe_joint_reports_a_finite_gap() {
+    // Class D at 40 km/h, road seed 2, the envelope PID: at t = 23.29 s a
+    // right road wheel sat over a joint with no patch on either shoe, and
+    // its gap read as infinite, which the metrics counted as a derailment
+    // (a wheel lifted past 80 mm) while its neighbours rolled on 2–6 mm
+    // deep. The gap to the running surface's end is what it is, as with
+    // steel.
+    use env_core::control::envelope_pid::{EnvelopePid, Preset};
+    let params = VehicleParams::default();
+    let mut pid = EnvelopePid::preset(&Vehicle::new(params.clone()).unwrap(), Preset::Tuned);
+    let mut run = Run::new(params, &ScenarioSpec::class_d(40.0, 2)).unwrap();
+    let mut largest: f64 = 0.0;
+    while !run.finished() {
+        run.step_with(&mut pid).unwrap();
+        if run.data().time() > 22.0 {
+            let m = run.measure();
+            for s in &m.sides {
+                for (k, gap) in s.wheel_gaps.iter().enumerate() {
+                    assert!(
+                        gap.is_finite(),
+                        "road wheel {} at {} s",
+                        k + 1,
+                        run.data().time()
+                    );
+                    largest = largest.max(*gap);
+                }
+                assert!(!s.derailed, "derailed at {} s", run.data().time());
+            }
+        }
+    }
+    assert!(largest > 0.0 && largest < 0.08, "largest gap {largest} m");
+}

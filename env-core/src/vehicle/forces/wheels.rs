@@ -116,6 +116,13 @@ impl Vehicle {
         // segment from −p/2 to +p/2 along the shoe, e inside the pin line.
         let c = &p.contact;
         let e = p.track.running_offset;
+        // Past the running surface's end (|u| > p/2, the wheel centre inside
+        // the pin line): the offset from the end's corner to the wheel
+        // centre, and where the end lies along the shoe.
+        let past_end = |rel: V2, t: V2, inward: V2, u: f64| {
+            let along = half_pitch.copysign(u);
+            (rel - along * t - e * inward, along)
+        };
         if let Some(pr) = probe.as_deref_mut() {
             pr.wheel_gap[s] = [f64::INFINITY; CIRCLES];
             pr.wheel_force[s] = [0.0; CIRCLES];
@@ -133,10 +140,19 @@ impl Vehicle {
                 // wheel centre ([`crate::vehicle::rubber::Tyre`]).
                 let sink = e + w.radius - depth;
                 let patch = rubber.tyre.patch(sink, -half_pitch - u, half_pitch - u);
-                if let Some(pr) = probe.as_deref_mut()
-                    && (patch.is_some() || u.abs() <= half_pitch)
-                {
-                    pr.wheel_gap[s][k] = pr.wheel_gap[s][k].min(-sink);
+                if let Some(pr) = probe.as_deref_mut() {
+                    // A wheel over a joint with no patch on this shoe is
+                    // as far from it as from the surface's end, as with
+                    // steel; without this it read as infinitely far, i.e.
+                    // derailed, while its neighbours rolled on.
+                    let gap = if patch.is_some() || u.abs() <= half_pitch {
+                        -sink
+                    } else if depth > e {
+                        past_end(rel, t, inward, u).0.norm() - w.radius
+                    } else {
+                        f64::INFINITY
+                    };
+                    pr.wheel_gap[s][k] = pr.wheel_gap[s][k].min(gap);
                 }
                 let Some(patch) = patch else { continue };
                 // δ̇ = −d(rel · inward)/dt: the shoe point under the wheel
@@ -156,8 +172,7 @@ impl Vehicle {
             let (gap, normal, along) = if u.abs() <= half_pitch {
                 (depth - e - w.radius, inward, u)
             } else if depth > e {
-                let along = half_pitch.copysign(u);
-                let d = rel - along * t - e * inward;
+                let (d, along) = past_end(rel, t, inward, u);
                 let dist_squared = d.norm_squared();
                 // Most candidates miss the surface's end by far: without a
                 // probe asking for the gap, skip them before the root.
