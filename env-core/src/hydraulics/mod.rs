@@ -107,7 +107,7 @@ impl Default for HydraulicParams {
             relief_pressure: 35e6,
             relief_coeff: 2e-9,
             spool_time_constant: 0.0,
-            model: HydraulicModel::Orifice(OrificeParams::default()),
+            model: HydraulicModel::default(),
         }
     }
 }
